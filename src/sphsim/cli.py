@@ -1,5 +1,8 @@
-"""Command line: ``sphsim cases | run CASE | resume DIR | validate CASE | info DIR | demo``
-— a thin layer over :mod:`sphsim.runner` and :mod:`sphsim.io`.
+"""Command line: ``sphsim cases | run CASE | check CASE | resume DIR | validate CASE |
+info DIR | render DIR | demo`` — a thin layer over :mod:`sphsim.runner` and :mod:`sphsim.io`.
+
+CASE is a built-in case's name, a name an installed package registers, or a path to a
+``.toml`` case file or a ``.py`` case module (:func:`sphsim.case.find`).
 
 Exit codes: 0 done; 2 bad input (unknown case or parameter, wrong type, non-physical value,
 unreadable config, an output directory that already holds a result, a missing or damaged
@@ -29,17 +32,34 @@ class _Parser(argparse.ArgumentParser):
 
 def _cmd_cases(args) -> int:
     for name in _cases.names():
-        print(f"{name:<14} {_cases.get(name).DESCRIPTION}")
+        print(f"{name:<14} {_cases.get(name).description}")
     return 0
 
 
 def _case_help(name: str) -> int:
-    mod = _cases.get(name)
+    case = _cases.get(name)
     print(f"sphsim run {name} [--nx N] [--t-end T] [--steps S] [--set key=value ...] "
           f"[--config FILE.toml] --out DIR [--overwrite]")
-    print(f"\n{mod.DESCRIPTION}\n\nparameters (name, default, unit, meaning):")
-    for p in mod.PARAMS:
+    print(f"\n{case.description}\n\nparameters (name, default, unit, meaning):")
+    for p in case.params:
         print("  " + p.help_line())
+    return 0
+
+
+def _overrides(args) -> dict:
+    overrides = parse_assignments(args.set)
+    if args.nx is not None:
+        overrides["nx"] = args.nx
+    if getattr(args, "force", False):
+        overrides["accept_unstable_dt"] = "true"
+    return overrides
+
+
+def _cmd_check(args) -> int:
+    """What ``run`` would build, without running: counts, dx, h, c0, δt and its limit."""
+    from .runner import check_case
+    for line in check_case(args.case, config_file=args.config, overrides=_overrides(args)):
+        print(line)
     return 0
 
 
@@ -49,12 +69,7 @@ def _cmd_run(args) -> int:
         return _case_help(args.case)
     if args.out is None:
         raise ConfigError("--out DIR is required")
-    overrides = parse_assignments(args.set)
-    if args.nx is not None:
-        overrides["nx"] = args.nx
-    if args.force:
-        overrides["force"] = "true"
-    sim = run_case(args.case, args.out, config_file=args.config, overrides=overrides,
+    sim = run_case(args.case, args.out, config_file=args.config, overrides=_overrides(args),
                    steps=args.steps, t_end=args.t_end, overwrite=args.overwrite,
                    progress=not args.quiet, **_run_control(args))
     return _exit_code(sim)
@@ -104,46 +119,38 @@ def _cmd_resume(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    """Run a case and compare it with its published reference."""
+    """Run a case and compare it with its reference (the case's ``validate``); or run the
+    named validation runs of the report (``all``, or a row name)."""
     from .runner import run_case
-    from .validation import VALIDATIONS, run_all
+    from .validation import run_all, validations
     if args.case == "all":
         run_all(args.out or "validation", names=args.only.split(",") if args.only else None)
         return 0
-    if args.case == "dam_break":
-        from .cases import dam_break
-        overrides = parse_assignments(args.set)
-        if args.nx is not None:
-            overrides["nx"] = args.nx
-        out = args.out or "out/dam_break"
-        sim = run_case("dam_break", out, config_file=args.config, overrides=overrides,
-                       steps=args.steps, t_end=args.t_end, overwrite=args.overwrite,
-                       progress=not args.quiet, **_run_control(args))
-        dam_break.write_validation(out)
-        return _exit_code(sim)
-    if args.case in VALIDATIONS and args.case != "cavity":
-        # a named validation of the report, at its stated resolution
+    rows = validations()
+    if args.case in rows and args.case not in _cases.names():
         run_all(args.out or f"out/{args.case}", names=[args.case])
         return 0
-    if args.case != "cavity":
-        known = ", ".join(["cavity", "dam_break", "all", *VALIDATIONS])
-        raise ConfigError(f"no validation named '{args.case}' (known: {known})")
-    from .cases import cavity
-    overrides = parse_assignments(args.set)
-    overrides["re"] = args.re
-    if args.nx is not None:
-        overrides["nx"] = args.nx
-    out = args.out or f"out/cavity_re{int(args.re)}"
-    if int(args.re) not in (100, 400, 1000) or args.re != int(args.re):
-        raise ConfigError("Ghia et al. (1982) tabulate Re = 100, 400 and 1000 only")
-    sim = run_case("cavity", out, config_file=args.config, overrides=overrides,
+    case = _cases.get(args.case)
+    if not case.has_reference:
+        raise ConfigError(f"case '{case.name}' has no reference to validate against "
+                          f"(cases with one: {', '.join(n for n in _cases.names() if _cases.get(n).has_reference)})")
+    overrides = _overrides(args)
+    if args.re is not None:
+        overrides["re"] = args.re
+    out = args.out or f"out/{case.name}" + (f"_re{int(args.re)}" if args.re else "")
+    sim = run_case(case, out, config_file=args.config, overrides=overrides,
                    steps=args.steps, t_end=args.t_end, overwrite=args.overwrite,
                    progress=not args.quiet, **_run_control(args))
-    cavity.write_validation(out, re=args.re)
+    code = _exit_code(sim)
+    if code != 0:
+        return code        # a run that blew up or was interrupted validates nothing
+    for row in case.validate(out, stream=sys.stdout):
+        print(f"  {row['validation']}: {row['metric']}: {row['value']} (target "
+              f"{row['target']}) {'PASS' if row['pass'] else 'MISS'}")
     print(f"  wall time {sim.wall_time_stepping:.1f} s stepping, "
           f"{sim.particle_steps_per_second / 1e6:.2f} M particle-steps/s, "
           f"{sim.state.step} steps, stopped: {sim.stop_reason}")
-    return 130 if sim.stop_reason == "interrupted" else 0
+    return 0
 
 
 def _cmd_info(args) -> int:
@@ -238,9 +245,16 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("--steps", type=int)
     rs.add_argument("--quiet", action="store_true")
     _add_run_control(rs)
-    v = sub.add_parser("validate", help="run a case and compare with published data")
+    c = sub.add_parser("check", help="what a run would build, without running it")
+    c.add_argument("case")
+    c.add_argument("--nx", type=int)
+    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    c.add_argument("--config", metavar="FILE.toml")
+    c.add_argument("--force", action="store_true",
+                   help="accept a fixed dt above the stability limit")
+    v = sub.add_parser("validate", help="run a case and compare with its reference")
     v.add_argument("case")
-    v.add_argument("--re", type=float, default=100.0)
+    v.add_argument("--re", type=float, help="cavity: the Reynolds number (100, 400, 1000)")
     v.add_argument("--only", metavar="NAMES", help="with 'all': comma-separated subset")
     _add_case_args(v)
     i = sub.add_parser("info", help="summarise a result directory")
@@ -258,7 +272,7 @@ def main(argv=None) -> int:
             parser.print_help()
             return EXIT_USAGE
         cmd = {"cases": _cmd_cases, "run": _cmd_run, "info": _cmd_info, "demo": _cmd_demo,
-               "validate": _cmd_validate, "resume": _cmd_resume}
+               "validate": _cmd_validate, "resume": _cmd_resume, "check": _cmd_check}
         return cmd[args.command](args)
     except (ConfigError, OutputError) as e:
         print(f"sphsim: error: {e}", file=sys.stderr)

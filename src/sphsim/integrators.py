@@ -170,15 +170,26 @@ class StormerVerlet:
 
     name = "stormer_verlet"
 
-    def __init__(self, model, shifting=None, density_filter_every: int = 0):
+    def __init__(self, model, shifting=None, density_filter_every: int = 0, motions=()):
         self.model = model
         self.shifting = shifting
         self.density_filter_every = int(density_filter_every)
+        self.motions = list(motions)
+        # a solid that changes position must be watched by the Verlet list's skin test
+        model.moving_walls = any(mo.moves for mo in self.motions)
         self._grad_c = None
         self._half = None
 
+    def _place_solids(self, state, t: float) -> None:
+        """Solids at time ``t``: positions and velocities from their motion laws."""
+        for mo in self.motions:
+            mo.apply(state, t)
+
     def initialize(self, state) -> None:
         """Compute dρ/dt at the initial state unless the state carries it (a resume)."""
+        for mo in self.motions:
+            mo.bind(state)
+        self._place_solids(state, state.time)
         nf = state.n_fluid
         if state.extra.get("drho_dt") is None or state.extra["drho_dt"].shape != (nf,):
             state.extra["drho_dt"] = self.model.density_rate(state)
@@ -209,10 +220,12 @@ class StormerVerlet:
             self._step_shifted(state, dt, drho, acc)
         else:
             _drift(state.x, state.u, state.rho, drho, nf, 0.5 * dt, m.box, True)
+            self._place_solids(state, state.time + 0.5 * dt)
             u_half = self._predict(state.u[:nf], acc, 0.5 * dt) if m.nu > 0 else None
             m.acceleration(state, acc, u_visc=u_half)
             _kick(state.u, acc, nf, dt)
             _drift(state.x, state.u, state.rho, drho, nf, 0.5 * dt, m.box, False)
+            self._place_solids(state, state.time + dt)
             m.density_rate(state, drho)
             _advance(state.rho, state.rho, drho, nf, 0.5 * dt)
         state.time += dt
@@ -240,6 +253,7 @@ class StormerVerlet:
         u_adv = self._adv
         np.add(state.u[:nf], du, out=u_adv)
         _drift(state.x, u_adv, state.rho, drho, nf, 0.5 * dt, m.box, True)
+        self._place_solids(state, state.time + 0.5 * dt)
         u_half = self._predict(state.u[:nf], acc, 0.5 * dt) if m.nu > 0 else None
         m.acceleration(state, acc, u_visc=u_half, grad_c=self._grad_c,
                        u_shift=du if m.transport_stress else None)
@@ -248,5 +262,6 @@ class StormerVerlet:
         sh.velocity(self._grad_c, h=m.h, u_max=u_max, dt=dt, rho=state.rho[:nf], out=du)
         np.add(state.u[:nf], du, out=u_adv)
         _drift(state.x, u_adv, state.rho, drho, nf, 0.5 * dt, m.box, False)
+        self._place_solids(state, state.time + dt)
         m.density_rate(state, drho, u_adv=u_adv)
         _advance(state.rho, state.rho, drho, nf, 0.5 * dt)

@@ -194,6 +194,7 @@ class WCSPH:
                 f"twice the search radius, 2 × {self.search_radius:.4g} (kernel support plus "
                 f"Verlet skin): more particles along {ax}, or a smaller h")
         self.n_builds = 0
+        self.moving_walls = False   # set by the integrator when a solid changes position
         self._P = self._R = self._u_visc = self._u_adv = None
 
     # -- neighbours -----------------------------------------------------------------------
@@ -206,7 +207,8 @@ class WCSPH:
             self._build(state, x0)
             return True
         half_skin = 0.5 * (self.search_radius - self.kernel.radius(self.h))
-        if _max_displacement2(state.x, x0, self.box, state.n_fluid) > half_skin ** 2:
+        n_watch = state.n if self.moving_walls else state.n_fluid
+        if _max_displacement2(state.x, x0, self.box, n_watch) > half_skin ** 2:
             self._build(state, state.x.copy())
             return True
         return False

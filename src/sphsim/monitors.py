@@ -8,7 +8,10 @@
   compressible limit — beyond it the Tait law's c0 no longer keeps the flow near
   incompressible, and the run is no longer the flow it claims to be);
 - a fluid particle outside the case's domain (``lo``/``hi`` per axis; NaN = unbounded),
-  i.e. one that leaked through a wall.
+  i.e. one that leaked through a wall;
+
+and :class:`LeakCheck` for a fluid particle inside one of the case's solids (an obstacle,
+a paddle: any shape, moving or not).
 
 On a problem it either stops the run (``action="stop"``, the default) or warns once per
 kind of problem (``action="warn"``; a NaN or Inf stops the run either way, since nothing
@@ -26,7 +29,7 @@ import sys
 import numpy as np
 from numba import njit
 
-__all__ = ["HealthCheck", "scan"]
+__all__ = ["HealthCheck", "LeakCheck", "scan"]
 
 _OK, _NONFINITE, _DENSITY, _OUTSIDE = 0, 1, 2, 3
 
@@ -126,3 +129,38 @@ class HealthCheck:
             return None
         self.problem = msg
         return f"blow-up: {msg}"
+
+
+class LeakCheck:
+    """Stop (or warn, as the health check does) when a fluid particle is inside a solid.
+
+    ``solids``: :class:`~sphsim.case.Solid` entries — a shape (``sdf(x)``, negative
+    inside), the depth ``margin`` a fluid particle may reach into it (half the wall spacing:
+    the centres of the first wall layer; deeper means it has passed through the wall), and
+    the solid's motion if it moves (the fluid is then looked at in the solid's own frame).
+    Shares the action, stream and reporting of ``health`` (a :class:`HealthCheck`)."""
+
+    def __init__(self, solids, health: HealthCheck):
+        self.solids = list(solids)
+        self.health = health
+
+    def __call__(self, sim):
+        st = sim.state
+        x = st.x[: st.n_fluid]
+        for solid in self.solids:
+            xs = x if solid.motion is None else solid.motion.to_body(x, st.time)
+            depth = -solid.shape.sdf(xs)
+            a = int(np.argmax(depth)) if depth.size else 0
+            if depth.size and depth[a] > solid.margin:
+                ids = st.extra.get("id")
+                pid = int(ids[a]) if ids is not None else a
+                msg = (f"step {st.step}, t = {st.time:.6g}: particle {pid}: fluid particle "
+                       f"{depth[a]:.3g} inside solid '{solid.name}' (through its wall)")
+                if self.health.action == "warn":
+                    if solid.name not in self.health._warned:
+                        self.health._warned.add(solid.name)
+                        print(f"sphsim: warning: {msg}", file=self.health.stream)
+                    continue
+                self.health.problem = msg
+                return f"blow-up: {msg}"
+        return None

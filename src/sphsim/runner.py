@@ -11,30 +11,31 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from . import cases as _cases
 from . import __version__
+from .case import Case, find
 from .compilation import vector_setting
-from .config import ConfigError, load_toml, resolve
-from .integrators import StormerVerlet
+from .config import ConfigError, load_toml
 from .io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
-from .monitors import HealthCheck
-from .shifting import Shifting
-from .simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter, Simulation
+from .monitors import HealthCheck, LeakCheck
+from .simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter
 
-__all__ = ["configure", "run_case", "resume_case", "derived_lines", "MAX_STEPS"]
+__all__ = ["configure", "check_case", "run_case", "resume_case", "derived_lines", "MAX_STEPS"]
 
 MAX_STEPS = 1e9   # years of stepping on this machine: a run asking for more is a mistake
 
 
-def configure(case: str, *, config_file=None, overrides: dict | None = None) -> tuple:
-    """(case module, resolved config dict) for ``case`` with the given layers."""
-    mod = _cases.get(case)
+def configure(case, *, config_file=None, overrides: dict | None = None,
+              text: str | None = None) -> tuple:
+    """(case, resolved config dict) for ``case`` — a :class:`~sphsim.case.Case` or what
+    :func:`sphsim.case.find` takes (a name, or a path to a case file or module) — with the
+    given layers: defaults → ``config_file`` (a flat TOML table) → ``overrides``."""
+    mod = case if isinstance(case, Case) else find(case, text=text)
     layers = []
     if config_file is not None:
         layers.append(load_toml(config_file))
     if overrides:
         layers.append(overrides)
-    return mod, resolve(mod.PARAMS, *layers)
+    return mod, mod.configure(*layers)
 
 
 def derived_lines(setup, cfg) -> list[str]:
@@ -54,15 +55,36 @@ def derived_lines(setup, cfg) -> list[str]:
         f"r0 = {m.lj_r0:.4g}; viscous scale {m.visc_scale:.4f}",
         f"vectors: {vector_setting()}",
     ]
+    for key, (value, how) in setup.derived.get("auto", {}).items():
+        lines.append(f"{key} = {value:.6g} (auto: {how})")
+    if setup.motions:
+        lines.append("moving solids: " + ", ".join(
+            f"{mo.name} ({mo.kind}, {mo.law.name}, {mo.indices.size} particles)"
+            for mo in setup.motions))
+    if setup.probes:
+        lines.append("probes: " + ", ".join(p.describe() for p in setup.probes))
     return lines
 
 
+def check_case(case, *, config_file=None, overrides: dict | None = None) -> list[str]:
+    """What ``run_case`` would build, as lines to print, without running: the particle
+    counts, dx, h, c0, δt and its limit, the steps to the end, moving solids and probes."""
+    mod, cfg = configure(case, config_file=config_file, overrides=overrides)
+    setup = mod.build(cfg)
+    _check_setup(setup, mod.name)
+    steps = setup.t_end / setup.dt
+    return ([f"case {mod.name}: {mod.description}"] + ["  " + s for s in derived_lines(setup, cfg)]
+            + [f"  t_end = {setup.t_end:g} s: {steps:.4g} steps; output every "
+               f"{setup.output_interval:g} s ({setup.t_end / setup.output_interval:.4g} "
+               f"frames)"])
+
+
 def _checkpoint_meta(case, cfg, setup_dt, t_end, steps):
-    return {"case": case, "config": cfg, "dt": setup_dt, "t_end": t_end, "steps": steps,
-            "sphsim_version": __version__, "vectors": vector_setting()}
+    return {**case.checkpoint_meta(), "config": cfg, "dt": setup_dt, "t_end": t_end,
+            "steps": steps, "sphsim_version": __version__, "vectors": vector_setting()}
 
 
-def run_case(case: str, out_dir, *, config_file=None, overrides: dict | None = None,
+def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
              steps: int | None = None, t_end: float | None = None, overwrite: bool = False,
              progress: bool = True, progress_seconds: float = 5.0, stream=None,
              checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
@@ -82,15 +104,15 @@ def run_case(case: str, out_dir, *, config_file=None, overrides: dict | None = N
     if steps is not None and steps < 0:
         raise ConfigError(f"--steps must be ≥ 0, got {steps}")
     setup = mod.build(cfg)
-    _check_setup(setup, case)
+    _check_setup(setup, mod.name)
     planned = setup.t_end / setup.dt if steps is None else steps
     if planned > MAX_STEPS:
         raise ConfigError(f"this run would take {planned:.3g} steps (dt = {setup.dt:.3g} s, set "
                           f"by the {setup.dt_limit} limit, to t_end = {setup.t_end:g} s); "
                           f"more than {MAX_STEPS:.0e}: check the parameters, or give --steps")
-    writer = ResultWriter(Path(out_dir), case=case, dim=setup.state.dim, dx=setup.model.dx,
-                          h=setup.model.h, config=cfg, overwrite=overwrite)
-    meta = _checkpoint_meta(case, cfg, setup.dt, setup.t_end, steps)
+    writer = ResultWriter(Path(out_dir), case=mod.name, dim=setup.state.dim,
+                          dx=setup.model.dx, h=setup.model.h, config=cfg, overwrite=overwrite)
+    meta = _checkpoint_meta(mod, cfg, setup.dt, setup.t_end, steps)
     return _drive(mod, cfg, setup, writer, meta, Path(out_dir), steps=steps,
                   progress=progress, progress_seconds=progress_seconds, stream=stream,
                   checkpoint_every=checkpoint_every, checkpoint_seconds=checkpoint_seconds,
@@ -108,6 +130,8 @@ def _end_time(t_end) -> float:
 
 def _check_setup(setup, case: str) -> None:
     """What a case's set-up must hold for its model to run (ConfigError otherwise)."""
+    if not (setup.output_interval is not None and setup.output_interval > 0):
+        raise ConfigError(f"case '{case}' sets no positive output interval")
     wall = setup.model.wall
     if wall.mirror and "wall_normal" not in setup.state.extra:
         raise ConfigError(f"wall model '{wall.name}' needs each wall particle's normal and "
@@ -125,10 +149,14 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     out = Path(out_dir)
     state, meta, _ = read_checkpoint(out)
     try:
-        case = str(meta["case"])
-        mod = _cases.get(case)
-        cfg = resolve(mod.PARAMS, {k: v for k, v in meta["config"].items()})
+        spec = str(meta["case"])
+        text = meta.get("case_text")
+        mod = find(spec, text=None if text is None else str(text))
+        cfg = mod.configure({k: v for k, v in meta["config"].items()})
         dt = float(meta["dt"])
+    except ConfigError as e:
+        raise OutputError(f"checkpoint in '{out}': its case cannot be set up again: {e}"
+                          ) from None
     except (KeyError, TypeError, ValueError) as e:
         raise OutputError(f"checkpoint in '{out}' has damaged metadata ({e})") from None
     if not (dt > 0):
@@ -154,9 +182,9 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     writer = ResultWriter.resume(out)
     writer.truncate_after_step(state.step)
     was = str(meta.get("vectors", ""))
-    meta = _checkpoint_meta(case, cfg, dt, setup.t_end, steps)
+    meta = _checkpoint_meta(mod, cfg, dt, setup.t_end, steps)
     if progress:
-        print(f"sphsim: resuming {case} in {out} at step {state.step}, t = {state.time:.6g}",
+        print(f"sphsim: resuming {mod.name} in {out} at step {state.step}, t = {state.time:.6g}",
               file=stream or sys.stderr)
     if was and was.split()[0] != meta["vectors"].split()[0]:
         # (sphsim.compilation: the sums' association depends on the vector width)
@@ -178,18 +206,22 @@ def _drive(mod, cfg, setup, writer, meta, out, *, steps, progress, progress_seco
         print(f"sphsim: case {meta['case']} -> {out}", file=stream)
         for line in derived_lines(setup, cfg):
             print("  " + line, file=stream)
-    shift = cfg.get("shifting", 0.0)
-    integ = StormerVerlet(setup.model, Shifting(A=shift) if shift else None,
-                          density_filter_every=cfg.get("density_filter", 0))
-    sim = Simulation(setup.model, setup.state, dt=setup.dt, t_end=setup.t_end, steps=steps,
-                     integrator=integ, threads=threads,
-                     reorder_every=cfg.get("reorder_every", 500))
+    sim = setup.simulation(steps=steps, threads=threads)
     health = HealthCheck(rho0=setup.model.eos.rho0, domain=setup.domain, action=on_blowup,
                          stream=stream, max_density_deviation=max_density_deviation)
     health.start(sim.state)
+    if setup.solids:   # before the health check: a stop then keeps the state before the leak
+        sim.add_callback(LeakCheck(setup.solids, health), EverySteps(max(check_every, 10)),
+                         "leak")
     sim.add_callback(health, EverySteps(check_every), "health")
-    sim.add_writer(lambda s: writer.write_frame(s.state), EveryTime(cfg["output_interval"]))
+    sim.add_writer(lambda s: writer.write_frame(s.state), EveryTime(setup.output_interval))
     sim._last_written_step = writer.last_step  # a resumed run does not rewrite its frame
+    probes = None
+    if setup.probes:
+        from .probes import ProbeSet
+        probes = ProbeSet(setup.probes, out / "probes", model=setup.model,
+                          resume_step=None if header else sim.state.step)
+        probes.attach(sim)
 
     def checkpoint(s):
         s.integrator.sync(s.state)
@@ -199,8 +231,6 @@ def _drive(mod, cfg, setup, writer, meta, out, *, steps, progress, progress_seco
         sim.add_callback(checkpoint, EverySteps(checkpoint_every), "checkpoint")
     if checkpoint_seconds:
         sim.add_callback(checkpoint, EveryWall(checkpoint_seconds), "checkpoint")
-    for crit, sched in setup.stop_criteria:
-        sim.add_callback(crit, sched)
     if progress:
         sim.add_callback(ProgressPrinter(stream), EveryWall(progress_seconds), "progress")
     complete = False
@@ -218,6 +248,8 @@ def _drive(mod, cfg, setup, writer, meta, out, *, steps, progress, progress_seco
         complete = reason is not None and not reason.startswith(("blow-up", "interrupted"))
     finally:
         writer.close(complete=complete)
+        if probes is not None:
+            probes.close(sim)
     if progress:
         print(f"sphsim: stopped: {reason}; {sim.steps_taken} steps in "
               f"{sim.wall_time_stepping:.2f} s stepping "

@@ -1,70 +1,60 @@
-"""Cases: each a small module with its parameters, its particles and its reference solution.
+"""The built-in cases, and what every case module shares.
 
-A case module defines ``NAME``, ``DESCRIPTION`` (one line), ``PARAMS`` (a list of
-:class:`~sphsim.config.Param`, the common ones of :data:`COMMON` included) and
-``build(cfg) -> Setup``; optionally ``reference(...)`` (the exact or published solution) and
-``check(result_dir)``. :func:`get` looks a case up by name in :data:`REGISTRY`; one driver
-(:mod:`sphsim.simulation`) and one CLI run every case.
+Each built-in case is a module written to the case contract (:mod:`sphsim.case`): ``NAME``,
+``DESCRIPTION``, ``PARAMS`` (the common ones of :func:`common_params` included),
+``build(cfg) -> Setup``, and where it has a reference, ``validate(result_dir)`` and
+``VALIDATIONS``. :data:`REGISTRY` maps names to modules; :func:`get` finds any case — a
+built-in name, an installed package's entry point, or a path to a ``.toml`` case file or a
+``.py`` module (:func:`sphsim.case.find`).
+
+Defaults that depend on the flow's scales are ``auto`` (``None``): the case derives them from
+the user's own parameters in ``build`` with :func:`auto`, which records how in
+``Setup.derived["auto"]``; the run prints it.
 """
 from __future__ import annotations
 
-import importlib
 import math
-from dataclasses import dataclass, field
-from typing import Any, Callable
 
 import numpy as np
 
 from .. import kernels as _kernels
 from ..config import ConfigError, Param
 from ..integrators import stable_time_step, time_step_limits
-from ..state import ParticleState
+from ..case import Setup, find
 
-__all__ = ["Setup", "COMMON", "REGISTRY", "get", "names", "lattice", "common_params",
-           "choose_time_step"]
-
-
-@dataclass
-class Setup:
-    """What a case's ``build`` returns: a state and a model ready to run, and how long."""
-
-    state: ParticleState
-    model: Any
-    dt: float
-    dt_limit: str
-    t_end: float
-    derived: dict = field(default_factory=dict)
-    reference: Callable | None = None
-    stop_criteria: list = field(default_factory=list)
-    # (lo, hi) per axis where fluid must stay — the centres of the first wall layer: a fluid
-    # particle beyond them has leaked through the wall; NaN = unbounded
-    domain: tuple | None = None
+__all__ = ["Setup", "REGISTRY", "get", "names", "lattice", "common_params", "auto",
+           "run_options", "choose_time_step", "support_radius"]
 
 
-def common_params(*, nx: int, t_end: float, c0: float, h_over_dx: float = 1.5,
-                  output_interval: float, wall: str | None = "adami", tait_xi: float = 1.0,
-                  tait_C: float = 0.0) -> list[Param]:
-    """The parameters every case has, with the case's own defaults."""
+def common_params(*, nx: int, t_end: float | None, output_interval: float | None,
+                  h_over_dx: float = 1.5, wall: str | None = "adami", tait_xi: float = 1.0,
+                  tait_C: float = 0.0, c0_doc: str = "10 × the flow's velocity scale"
+                  ) -> list[Param]:
+    """The parameters every case has, with the case's own defaults (``None``: auto, derived
+    by the case from the other parameters; ``c0_doc`` says how for c0)."""
     ps = [
         Param("nx", nx, "int", "", "fluid particles across the reference length", lo=4,
               hi=100000),
-        Param("t_end", t_end, "float", "s", "simulated end time", lo=0, lo_open=True),
+        Param("t_end", t_end, "float", "s", "simulated end time", lo=0, lo_open=True,
+              optional=t_end is None),
         Param("h_over_dx", h_over_dx, "float", "", "smoothing length / particle spacing",
               lo=0.5, hi=4.0),
-        Param("c0", c0, "float", "m/s", "numerical sound speed (≈ 10 × max flow speed)",
-              lo=0, lo_open=True),
+        Param("c0", None, "float", "m/s", f"numerical sound speed (auto: {c0_doc})",
+              lo=0, lo_open=True, optional=True),
         Param("k", 1.0, "float", "", "exponent of the k-family operators (§4.1)", lo=-4,
               hi=4),
         Param("kernel", _kernels.DEFAULT, "str", "", "smoothing kernel",
               choices=tuple(_kernels.names())),
         Param("output_interval", output_interval, "float", "s",
-              "simulated time between output frames", lo=0, lo_open=True),
+              "simulated time between output frames", lo=0, lo_open=True,
+              optional=output_interval is None),
         Param("tait_xi", tait_xi, "float", "", "Tait exponent ξ", lo=1, hi=10),
         Param("tait_C", tait_C, "float", "", "Tait constant C (−1: no background pressure)",
               lo=-1, hi=100),
         Param("dt", None, "float", "s", "fixed time step (auto: the stability limit)", lo=0,
               lo_open=True, optional=True),
-        Param("force", False, "bool", "", "accept a fixed dt above the stability limit"),
+        Param("accept_unstable_dt", False, "bool", "",
+              "run a fixed dt even above the stability limit"),
         Param("viscosity_correction", True, "bool", "",
               "renormalise the viscous sum by its lattice factor"),
         Param("reorder_every", 500, "int", "steps",
@@ -83,6 +73,32 @@ def common_params(*, nx: int, t_end: float, c0: float, h_over_dx: float = 1.5,
     return ps
 
 
+def auto(cfg: dict, derived: dict, key: str, value: float, how: str) -> float:
+    """``cfg[key]``, or where it is ``None`` (auto), ``value`` — recorded with ``how`` (the
+    derivation, in words and numbers) under ``derived["auto"][key]``."""
+    if cfg.get(key) is not None:
+        return cfg[key]
+    derived.setdefault("auto", {})[key] = (value, how)
+    return value
+
+
+def run_options(cfg: dict) -> dict:
+    """The run's integrator and output options from ``cfg``, as ``Setup`` keywords: the
+    particle shifting (§5; ``shifting`` = its coefficient A, 0 or absent: off), the Shepard
+    density filter period, the cell-order sort period and the output interval."""
+    from ..shifting import Shifting
+    A = cfg.get("shifting", 0.0)
+    return {"shifting": Shifting(A=A) if A else None,
+            "density_filter_every": int(cfg.get("density_filter", 0)),
+            "reorder_every": int(cfg.get("reorder_every", 500)),
+            "output_interval": cfg.get("output_interval")}
+
+
+def support_radius(cfg: dict, h: float, dim: int) -> float:
+    """The kernel's support radius at smoothing length h (:meth:`Kernel.radius`)."""
+    return _kernels.get(cfg["kernel"], dim).radius(h)
+
+
 def check_kernel_range(cfg: dict, dim: int) -> None:
     """h/dx must lie in the range the kernel supports (ConfigError otherwise)."""
     kern = _kernels.get(cfg["kernel"], dim)
@@ -96,17 +112,19 @@ def choose_time_step(cfg: dict, *, h: float, c0: float, u_max: float, nu: float,
                      a_max: float, visc_scale: float = 1.0, model=None
                      ) -> tuple[float, str, dict]:
     """The stable δt and its limiting term, or the fixed ``cfg['dt']`` if it is stable (or
-    forced). Raises ConfigError for a fixed δt above the limit without ``force``. ``model``
-    (a WCSPH): adds the Lennard-Jones wall limit of its wall repulsion, if it has one."""
+    accepted). Raises ConfigError for a fixed δt above the limit unless accepted. ``model``
+    (a WCSPH): adds the Lennard-Jones wall limit of its wall repulsion, if it has one.
+    ``accept_unstable_dt`` in ``cfg`` runs a fixed δt above the limit."""
     kw = dict(h=h, c0=c0, u_max=u_max, nu=nu, a_max=a_max, visc_scale=visc_scale)
     if model is not None:
         kw.update(lj_D=float(model.lj_D), lj_r0=float(model.lj_r0))
     lim = time_step_limits(**kw)
     dt, name = stable_time_step(**kw)
     if cfg.get("dt") is not None:
-        if cfg["dt"] > dt * (1 + 1e-12) and not cfg.get("force"):
+        if cfg["dt"] > dt * (1 + 1e-12) and not cfg.get("accept_unstable_dt"):
             raise ConfigError(f"fixed dt = {cfg['dt']:g} s exceeds the {name} stability limit "
-                              f"{dt:.4g} s; use --force to run anyway")
+                              f"{dt:.4g} s; use --force (accept_unstable_dt=true) to run "
+                              "anyway")
         return float(cfg["dt"]), "fixed", lim
     return dt, name, lim
 
@@ -148,22 +166,12 @@ REGISTRY = {
 
 
 def names() -> list[str]:
-    return [n for n in REGISTRY if _available(n)]
-
-
-def _available(name):
-    try:
-        importlib.import_module(REGISTRY[name])
-        return True
-    except ModuleNotFoundError:
-        return False
+    """Every case found by name: the built-in ones, then installed packages' entry points."""
+    from ..case import names as _names
+    return _names()
 
 
 def get(name: str):
-    """The case module ``name``; ConfigError with the nearest name if unknown."""
-    if name not in REGISTRY or not _available(name):
-        import difflib
-        near = difflib.get_close_matches(name, names(), n=1, cutoff=0.5)
-        hint = f"; did you mean '{near[0]}'?" if near else ""
-        raise ConfigError(f"unknown case '{name}'{hint} (known: {', '.join(names())})")
-    return importlib.import_module(REGISTRY[name])
+    """The case ``name`` as a :class:`~sphsim.case.Case` (:func:`sphsim.case.find`: also a
+    path to a case file or module, or an entry point); ConfigError if unknown."""
+    return find(name)

@@ -105,6 +105,7 @@ at 0.0272 (u) / 0.0087 (v), max 0.061.
 from __future__ import annotations
 
 import csv
+import sys
 from importlib import resources
 
 import numpy as np
@@ -112,15 +113,18 @@ import numpy as np
 from ..config import Param
 from ..eos import Tait
 from ..model import WCSPH
+from ..motion import Constant, SolidMotion
 from ..simulation import EveryTime, kinetic_energy
 from ..state import Kind, ParticleState
 from ..walls import box_wall_geometry, box_walls, get_model, layers_for
-from . import Setup, check_kernel_range, choose_time_step, common_params, lattice
+from . import (Setup, auto, check_kernel_range, choose_time_step, common_params, lattice,
+               run_options, support_radius)
 
 NAME = "cavity"
 DESCRIPTION = "lid-driven cavity, unit square, lid at y = 1 (Ghia, Ghia & Shin 1982)"
-PARAMS = common_params(nx=50, t_end=10.0, c0=10.0, h_over_dx=1.5, output_interval=0.1,
-                       wall="adami", tait_xi=1.0, tait_C=-1.0) + [
+PARAMS = common_params(nx=50, t_end=10.0, h_over_dx=1.5, output_interval=0.1,
+                       wall="adami", tait_xi=1.0, tait_C=-1.0,
+                       c0_doc="10 U, U = 1 the lid speed") + [
     Param("re", 100.0, "float", "", "Reynolds number U L / ν", lo=0, lo_open=True),
     Param("shifting", 1.0, "float", "", "particle-shifting coefficient A (0 = off)", lo=0,
           hi=10),
@@ -233,27 +237,34 @@ def box_setup(cfg: dict, dim: int, *, reference=None, leak_check: bool = False) 
     h = cfg["h_over_dx"] * dx
     nu = 1.0 / cfg["re"]
     U = 1.0
-    eos = Tait(rho0=1.0, c0=cfg["c0"], xi=cfg["tait_xi"], C=cfg["tait_C"])
+    derived = {"dx": dx, "h": h, "nu": nu}
+    c0 = auto(cfg, derived, "c0", 10.0 * U, "10 U, U = 1 the lid speed (Mach 0.1)")
+    eos = Tait(rho0=1.0, c0=c0, xi=cfg["tait_xi"], C=cfg["tait_C"])
     wall = get_model(cfg["wall"])
     fluid = ParticleState.block(lattice([0] * dim, [1] * dim, dx), m=dx ** dim, rho=1.0)
     fluid.p[:] = eos.background
     dxw = wall.wall_spacing * dx
-    radius = 3.0 * h if cfg["kernel"] == "quintic_spline" else 2.0 * h
-    walls = box_walls([0] * dim, [1] * dim, dxw, layers_for(radius, dxw),
+    walls = box_walls([0] * dim, [1] * dim, dxw,
+                      layers_for(support_radius(cfg, h, dim), dxw),
                       sides=[(True, True)] * dim, rho0=1.0)
     walls.u[walls.x[:, 1] > 1.0, 0] = U
     walls.p[:] = eos.background
     state = ParticleState.concat(fluid, walls)
+    # the lid slides along itself at U: a surface velocity, no displacement
+    lid = np.nonzero((state.kind != Kind.FLUID) & (state.x[:, 1] > 1.0))[0]
+    lid_motion = SolidMotion(lid, Constant(velocity=[U] + [0.0] * (dim - 1)),
+                             displace=False, name="lid")
     if wall.mirror:
         state.extra["wall_normal"], state.extra["wall_depth"] = box_wall_geometry(
             state.x, state.kind, [0.0] * dim, [1.0] * dim)
     model, dt, limit, lims, crit = scheme(cfg, dim=dim, h=h, dx=dx, eos=eos, nu=nu, wall=wall,
                                           U=U)
     domain = (np.full(dim, -0.5 * dxw), np.full(dim, 1 + 0.5 * dxw)) if leak_check else None
+    derived["dt_limits"] = lims
     return Setup(state=state, model=model, dt=dt, dt_limit=limit, t_end=cfg["t_end"],
-                 derived={"dx": dx, "h": h, "nu": nu, "dt_limits": lims},
-                 reference=reference, domain=domain,
-                 stop_criteria=[(crit, EveryTime(cfg["steady_window"] / 10))])
+                 derived=derived, reference=reference, domain=domain,
+                 stop_criteria=[(crit, EveryTime(cfg["steady_window"] / 10))],
+                 motions=[lid_motion], **run_options(cfg))
 
 
 def centrelines(frames: list[dict], *, h: float, kernel: str, re: float, n_line: int = 101,
@@ -448,3 +459,56 @@ def _plot(c, frame, *, h, kernel, re, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+# RMS targets (u, v) in units of U against Ghia et al. for the J^γ (fluid + walls) score:
+# at nx = 50 within the spread of PySPH's own cavity (0.0075 / 0.0063), at nx = 100 below
+# what the literature resolution reaches; Re = 1000 at nx = 50: PySPH's own figures
+TARGETS = {(100, 50): (0.006, 0.006), (100, 100): (0.004, 0.004), (400, 100): (0.01, 0.01),
+           (1000, 50): (0.055, 0.051), (1000, 100): (0.02, 0.02)}
+
+
+def validate(result_dir, *, stream=None) -> list[dict]:
+    """Centrelines of the last second against Ghia et al. and the converged solution
+    (:func:`write_validation`); the row's target from :data:`TARGETS` where one is set."""
+    import io
+    from pathlib import Path
+
+    from ..io import open_result
+    res = open_result(result_dir)
+    cfg = res.attrs["config"]
+    re = float(cfg["re"])
+    if int(re) not in (100, 400, 1000) or re != int(re):
+        print(f"cavity: no reference at Re = {re:g} (Ghia et al. tabulate 100, 400, 1000)",
+              file=stream or sys.stdout)
+        return []
+    c = write_validation(result_dir, re=re, stream=stream or io.StringIO())
+    targets = TARGETS.get((int(re), int(cfg["nx"])))
+    cv = c["vs_converged"]
+    value = (f"{c['rms_u']:.4f} / {c['rms_v']:.4f} ({max(c['max_u'], c['max_v']):.3f}) "
+             f"[{c['fluid_only']['rms_u']:.4f} / {c['fluid_only']['rms_v']:.4f}]")
+    if cv:
+        value += (f" {{{cv['rms_u']:.4f} / {cv['rms_v']:.4f}; Ghia {cv['ghia_rms_u']:.4f} / "
+                  f"{cv['ghia_rms_v']:.4f}}}")
+    return [{"validation": f"lid-driven cavity Re = {re:g} vs Ghia et al. (1982)",
+             "metric": "RMS error of u(x=0.5) / v(y=0.5), units of U (max); J^γ over fluid + "
+                       "walls [fluid only] {against the converged finite-difference "
+                       "solution, where packaged: sphsim; Ghia}",
+             "value": value,
+             "target": " / ".join(f"≤ {t:g}" for t in targets) if targets else "—",
+             "pass": bool(targets is None or all(
+                 e <= t for e, t in zip((c["rms_u"], c["rms_v"]), targets))),
+             "resolution": f"nx = {cfg['nx']}, h = {cfg['h_over_dx']} dx, "
+                           f"t = {res.times[-1]:.1f}",
+             "figure": str(Path(Path(result_dir).name) / f"cavity_re{int(re)}.png")}]
+
+
+VALIDATIONS = {
+    "cavity_re100": {"nx": 50, "re": 100.0, "t_end": 10.0},
+    "cavity_re100_nx100": {"nx": 100, "re": 100.0, "t_end": 10.0},
+    "cavity_re400": {"nx": 100, "re": 400.0, "t_end": 30.0},     # t = 20 is not steady
+    "cavity_re1000": {"nx": 50, "re": 1000.0, "t_end": 30.0},
+    # at nx = 50 the kinetic energy still rises 2 % from t = 30 to 35 and is flat from 35
+    "cavity_re1000_t40": {"nx": 50, "re": 1000.0, "t_end": 40.0},
+    "cavity_re1000_nx100": {"nx": 100, "re": 1000.0, "t_end": 40.0},
+}

@@ -128,3 +128,21 @@ def write_validation(out_dir, *, window: float | None = None, stream=None) -> di
           f"u(y) at x = z = 0.5: min {c['u_min']:.4f} U at y = {c['y_u_min']:.3f}; no 3D "
           f"reference data copied", file=stream)
     return c
+
+
+def validate(result_dir, *, stream=None) -> list[dict]:
+    """The mid-plane vortex must turn with the lid (no 3D reference data is copied in)."""
+    import io
+    from pathlib import Path
+    c = write_validation(result_dir, stream=stream or io.StringIO())
+    from ..io import open_result
+    nx = open_result(result_dir).attrs["config"]["nx"]
+    return [{"validation": "lid-driven cubic cavity Re = 100 (no reference copied)",
+             "metric": "mid-plane (z = ½) vortex centre (x, y); min u on x = z = ½",
+             "value": f"({c['vortex'][0]:.3f}, {c['vortex'][1]:.3f}); {c['u_min']:.3f} U",
+             "target": "vortex turns with the lid", "pass": c["sense"] < 0,
+             "resolution": f"nx = {nx}, t = {c['t']:.1f}",
+             "figure": str(Path(Path(result_dir).name) / "cavity3d.png")}]
+
+
+VALIDATIONS = {"cavity3d": {"nx": 16, "t_end": 10.0}}

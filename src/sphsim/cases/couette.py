@@ -13,12 +13,12 @@ import numpy as np
 
 from ..config import Param
 from . import common_params
-from .channel import build_channel, channel_params
+from .channel import build_channel, channel_params, validate_channel
 
 NAME = "couette"
 DESCRIPTION = "plane Couette start-up, top wall moving, periodic in x (series solution)"
-PARAMS = common_params(nx=20, t_end=1.0, c0=2.5e-4, h_over_dx=2.0, output_interval=0.05,
-                       wall="adami", tait_xi=1.0, tait_C=0.0) + channel_params() + [
+PARAMS = common_params(nx=20, t_end=None, h_over_dx=2.0, output_interval=None,
+                       wall="adami", tait_xi=1.0, tait_C=0.0, c0_doc="10 V0") + channel_params() + [
     Param("V0", 2.5e-5, "float", "m/s", "velocity of the top wall", lo=0, lo_open=True),
 ]
 
@@ -34,6 +34,15 @@ def exact(y, t, *, nu, L, V0, terms: int = 400):
 
 
 def build(cfg):
-    s = build_channel(cfg, u_ref=cfg["V0"], body=(0.0, 0.0), top_velocity=cfg["V0"])
+    s = build_channel(cfg, u_ref=cfg["V0"], u_ref_how="V0, the wall speed", body=(0.0, 0.0),
+                      top_velocity=cfg["V0"])
     s.reference = lambda y, t: exact(y, t, nu=cfg["nu"], L=cfg["L"], V0=cfg["V0"])
     return s
+
+
+def validate(result_dir, *, stream=None) -> list[dict]:
+    """Every frame with 0 < t against the series solution (Morris et al. 1997)."""
+    return validate_channel(result_dir, NAME, exact, lambda cfg: cfg["V0"], "V0", stream=stream)
+
+
+VALIDATIONS = {"couette": {"nx": 20, "output_interval": 0.0225}}

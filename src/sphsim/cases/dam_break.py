@@ -85,13 +85,13 @@ from ..eos import Tait
 from ..model import WCSPH
 from ..state import Kind, ParticleState
 from ..walls import box_walls, get_model, layers_for
-from . import Setup, check_kernel_range, choose_time_step, common_params, lattice
+from . import (Setup, auto, check_kernel_range, choose_time_step, common_params, lattice,
+               run_options, support_radius)
 
 NAME = "dam_break"
 DESCRIPTION = "collapse of a water column, surge front vs Martin & Moyce (1952)"
-PARAMS = common_params(nx=25, t_end=0.25, c0=round(10 * math.sqrt(2 * 9.81 * 0.05715), 3),
-                       h_over_dx=1.5, output_interval=0.005,
-                       wall="adami", tait_xi=7.0, tait_C=-1.0) + [
+PARAMS = common_params(nx=25, t_end=None, h_over_dx=1.5, output_interval=None,
+                       wall="adami", tait_xi=7.0, tait_C=-1.0, c0_doc="10 √(2 g a)") + [
     Param("a", 0.05715, "float", "m", "column width (2.25 in); height 2a", lo=0, lo_open=True),
     Param("g", 9.81, "float", "m/s²", "gravity (in −y)", lo=0, lo_open=True),
     Param("rho0", 1000.0, "float", "kg/m³", "reference density", lo=0, lo_open=True),
@@ -145,7 +145,8 @@ def build(cfg: dict, dim: int = 2) -> Setup:
     a, g, rho0 = cfg["a"], cfg["g"], cfg["rho0"]
     dx = a / cfg["nx"]
     h = cfg["h_over_dx"] * dx
-    c0 = cfg["c0"]  # default 10 √(2 g a) for the default a
+    derived = {"dx": dx, "h": h}
+    c0, t_end, out_every = _scales(cfg, derived)
     eos = Tait(rho0=rho0, c0=c0, xi=cfg["tait_xi"], C=cfg["tait_C"])
     wall = get_model(cfg["wall"])
     W = cfg["tank_width"] * a
@@ -168,7 +169,7 @@ def build(cfg: dict, dim: int = 2) -> Setup:
     fluid = ParticleState(x=x, u=0.0, m=rho * dx ** dim, rho=rho, p=eos.pressure(rho),
                           kind=Kind.FLUID)
     dxw = wall.wall_spacing * dx
-    radius = 3.0 * h if cfg["kernel"] == "quintic_spline" else 2.0 * h
+    radius = support_radius(cfg, h, dim)
     walls = box_walls([0.0] * dim, tank, dxw, layers_for(radius, dxw), sides=sides,
                       rho0=rho0)
     state = ParticleState.concat(fluid, walls)
@@ -195,9 +196,23 @@ def build(cfg: dict, dim: int = 2) -> Setup:
                                       [np.nan if box is not None else -0.5 * dxw])
     dhi = [W + 0.5 * dxw, np.nan] + ([] if dim == 2 else
                                      [np.nan if box is not None else tank[2] + 0.5 * dxw])
-    return Setup(state=state, model=model, dt=dt, dt_limit=limit, t_end=cfg["t_end"],
-                 derived={"dx": dx, "h": h, "c0": c0, "dt_limits": lims},
-                 domain=(np.array(dlo), np.array(dhi)))
+    derived["dt_limits"] = lims
+    opts = {**run_options(cfg), "output_interval": out_every}
+    return Setup(state=state, model=model, dt=dt, dt_limit=limit, t_end=t_end,
+                 derived=derived, domain=(np.array(dlo), np.array(dhi)), **opts)
+
+
+def _scales(cfg: dict, derived: dict) -> tuple[float, float, float]:
+    """c0, t_end and the output interval, auto from Martin & Moyce's scales: the velocity
+    √(2 g a) and the time unit √(a / (2 g)) of T = t √(2g/a)."""
+    a, g = cfg["a"], cfg["g"]
+    u = math.sqrt(2 * g * a)
+    tu = math.sqrt(a / (2 * g))
+    c0 = auto(cfg, derived, "c0", 10 * u, f"10 √(2 g a) = 10 × {u:.4g} m/s")
+    t_end = auto(cfg, derived, "t_end", 4.6 * tu,
+                 f"T = 4.6 (Martin & Moyce's front data end at T = 3.3), √(a/2g) = {tu:.4g} s")
+    out = auto(cfg, derived, "output_interval", 0.1 * tu, "ΔT = 0.1, ten frames per unit of T")
+    return c0, t_end, out
 
 
 def front_error(T: np.ndarray, Z: np.ndarray, *, T_max: float = 3.0) -> dict:
@@ -262,3 +277,32 @@ def write_validation(out_dir, *, stream=None, T_max: float = 3.0) -> dict:
     print(f"{head} for T ≤ {T_max:g} ({out_stats['n_points']} points): RMS relative error "
           f"{out_stats['rms_rel']:.2%}, max {out_stats['max_rel']:.2%}", file=stream)
     return out_stats
+
+
+def validate(result_dir, *, stream=None) -> list[dict]:
+    """The surge front against Martin & Moyce (1952) for T ≤ 3 (:func:`write_validation`)."""
+    import io
+    from pathlib import Path
+
+    from ..io import open_result
+    st = write_validation(result_dir, stream=stream or io.StringIO())
+    res = open_result(result_dir)
+    cfg = res.attrs["config"]
+    where = " (3D)" if res.attrs["dim"] == 3 else ""
+    return [{"validation": f"dam break{where}, {cfg['wall']} walls, vs Martin & Moyce (1952)",
+             "metric": "surge front Z/a, RMS (max) relative error for T ≤ 3",
+             "value": f"{st['rms_rel']:.3f} ({st['max_rel']:.3f})", "target": "≤ 0.05",
+             "pass": bool(st["rms_rel"] <= 0.05),
+             "resolution": f"nx = {cfg['nx']} across a, δ-SPH {cfg['density_diffusion']}"
+                           + (f", depth {cfg['depth']:g} a, z sides {cfg['z_sides']}"
+                              if where else ""),
+             "figure": str(Path(Path(result_dir).name) / "dam_break_front.png")}]
+
+
+VALIDATIONS = {
+    "dam_break_adami": {"nx": 40, "wall": "adami", "t_end": 0.2},
+    "dam_break_lj": {"nx": 40, "wall": "lj", "t_end": 0.2},
+    "dam_break_adami_no_diffusion": {"nx": 40, "wall": "adami", "t_end": 0.2,
+                                     "density_diffusion": "none"},
+}
+VALIDATION_RUN = {"on_blowup": "warn"}

@@ -44,6 +44,9 @@ PARAMS = [replace(p, default=_DEFAULTS_3D.get(p.name, p.default)) for p in _d.PA
 martin_moyce = _d.martin_moyce
 front = _d.front
 write_validation = _d.write_validation
+validate = _d.validate
+VALIDATIONS = {"dam_break3d_adami": {"nx": 16, "wall": "adami", "t_end": 0.2}}
+VALIDATION_RUN = _d.VALIDATION_RUN
 
 
 def build(cfg):

@@ -7,6 +7,8 @@ DESCRIPTION = "a 3D tank at rest under gravity, free surface (hydrostatic pressu
 PARAMS = [p if p.name != "nx" else type(p)(**{**p.__dict__, "default": 10})
           for p in _h.PARAMS]
 exact_pressure = _h.exact_pressure
+validate = _h.validate
+VALIDATIONS = {"hydrostatic3d": {"nx": 10, "t_end": 2.0}}
 
 
 def build(cfg):

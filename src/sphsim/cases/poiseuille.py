@@ -14,12 +14,12 @@ import numpy as np
 
 from ..config import Param
 from . import common_params
-from .channel import build_channel, channel_params
+from .channel import build_channel, channel_params, validate_channel
 
 NAME = "poiseuille"
 DESCRIPTION = "plane Poiseuille start-up between fixed walls, periodic in x (series solution)"
-PARAMS = common_params(nx=20, t_end=1.0, c0=2.5e-4, h_over_dx=2.0, output_interval=0.05,
-                       wall="adami", tait_xi=1.0, tait_C=0.0) + channel_params() + [
+PARAMS = common_params(nx=20, t_end=None, h_over_dx=2.0, output_interval=None,
+                       wall="adami", tait_xi=1.0, tait_C=0.0, c0_doc="10 F L²/(8ν)") + channel_params() + [
     Param("F", 2e-4, "float", "m/s²", "driving acceleration in +x", lo=0, lo_open=True),
 ]
 
@@ -40,6 +40,15 @@ def u_max(cfg) -> float:
 
 
 def build(cfg):
-    s = build_channel(cfg, u_ref=u_max(cfg), body=(cfg["F"], 0.0), top_velocity=0.0)
+    s = build_channel(cfg, u_ref=u_max(cfg), u_ref_how="u_max = F L²/(8ν)",
+                      body=(cfg["F"], 0.0), top_velocity=0.0)
     s.reference = lambda y, t: exact(y, t, nu=cfg["nu"], L=cfg["L"], F=cfg["F"])
     return s
+
+
+def validate(result_dir, *, stream=None) -> list[dict]:
+    """Every frame with 0 < t against the series solution (Morris et al. 1997)."""
+    return validate_channel(result_dir, NAME, exact, u_max, "F", stream=stream)
+
+
+VALIDATIONS = {"poiseuille": {"nx": 20, "output_interval": 0.0225}}

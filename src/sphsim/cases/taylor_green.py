@@ -28,11 +28,12 @@ from ..config import Param
 from ..eos import Tait
 from ..model import WCSPH
 from ..state import Kind, ParticleState
-from . import Setup, check_kernel_range, choose_time_step, common_params, lattice
+from . import (Setup, auto, check_kernel_range, choose_time_step, common_params, lattice,
+               run_options)
 
 NAME = "taylor_green"
 DESCRIPTION = "decaying Taylor–Green vortex, periodic unit square (analytic decay)"
-PARAMS = common_params(nx=50, t_end=1.0, c0=10.0, output_interval=0.1, wall=None,
+PARAMS = common_params(nx=50, t_end=1.0, output_interval=0.1, wall=None, c0_doc="10 U, U = 1",
                        h_over_dx=2.0, tait_xi=1.0, tait_C=-1.0) + [
     Param("re", 100.0, "float", "", "Reynolds number U L / ν", lo=0, lo_open=True),
     Param("shifting", 6.0, "float", "", "particle-shifting coefficient A (0 = off)", lo=0,
@@ -62,7 +63,9 @@ def build(cfg: dict) -> Setup:
     dx = 1.0 / cfg["nx"]
     h = cfg["h_over_dx"] * dx
     nu = 1.0 / cfg["re"]
-    eos = Tait(rho0=1.0, c0=cfg["c0"], xi=cfg["tait_xi"], C=cfg["tait_C"])
+    derived = {"dx": dx, "h": h, "nu": nu}
+    c0 = auto(cfg, derived, "c0", 10.0, "10 U, U = 1 the vortex's peak speed (Mach 0.1)")
+    eos = Tait(rho0=1.0, c0=c0, xi=cfg["tait_xi"], C=cfg["tait_C"])
     x = lattice([0, 0], [1, 1], dx)
     if cfg["jitter"] > 0:  # fixed seed: a run is reproducible
         rng = np.random.default_rng(2012)
@@ -72,9 +75,36 @@ def build(cfg: dict) -> Setup:
     state = ParticleState(x=x, u=u, m=dx * dx * rho, rho=rho, p=p + eos.background,
                           kind=Kind.FLUID)
     model = WCSPH(dim=2, h=h, dx=dx, eos=eos, nu=nu, k=cfg["k"], kernel=cfg["kernel"],
-                  box=[1.0, 1.0], wall="lj", viscosity_correction="isotropic" if cfg["viscosity_correction"] else None)
+                  box=[1.0, 1.0], wall="lj",
+                  viscosity_correction="isotropic" if cfg["viscosity_correction"] else None)
     dt, limit, lims = choose_time_step(cfg, h=h, c0=eos.c0, u_max=1.0, nu=nu, a_max=0.0,
-                                         visc_scale=model.visc_scale)
+                                       visc_scale=model.visc_scale)
+    derived["dt_limits"] = lims
     return Setup(state=state, model=model, dt=dt, dt_limit=limit, t_end=cfg["t_end"],
-                 derived={"dx": dx, "h": h, "nu": nu, "dt_limits": lims},
-                 reference=lambda t: kinetic_energy_ratio(t, cfg["re"]))
+                 derived=derived, reference=lambda t: kinetic_energy_ratio(t, cfg["re"]),
+                 **run_options(cfg))
+
+
+def decay_rate_of(res) -> float:
+    """The kinetic energy's exponential decay rate over a result's frames (least squares on
+    log KE against t)."""
+    ke = [0.5 * np.sum(f["mass"] * np.sum(f["velocity"] ** 2, axis=1))
+          for f in (res.frame(i) for i in range(res.n_frames))]
+    return float(-np.polyfit(res.times, np.log(np.array(ke) / ke[0]), 1)[0])
+
+
+def validate(result_dir, *, stream=None) -> list[dict]:
+    """The kinetic energy's decay rate against the exact 16π²/Re."""
+    from ..io import open_result
+    res = open_result(result_dir)
+    cfg = res.attrs["config"]
+    rel = decay_rate_of(res) / (16 * math.pi ** 2 / cfg["re"]) - 1
+    if stream is not None:
+        print(f"taylor_green: KE decay rate / exact − 1 = {rel:+.4f}", file=stream)
+    return [{"validation": f"Taylor–Green decay, Re = {cfg['re']:g} (analytic)",
+             "metric": f"KE decay rate / (16π²/Re) − 1, fit over 0 ≤ t ≤ {res.times[-1]:.3g}",
+             "value": f"{rel:+.4f}", "target": "within ±0.05", "pass": abs(rel) <= 0.05,
+             "resolution": f"nx = {cfg['nx']}, h = {cfg['h_over_dx']} dx"}]
+
+
+VALIDATIONS = {"taylor_green": {"nx": 50, "output_interval": 0.05}}

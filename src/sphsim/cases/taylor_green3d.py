@@ -45,11 +45,13 @@ from ..config import Param
 from ..eos import Tait
 from ..model import WCSPH
 from ..state import Kind, ParticleState
-from . import Setup, check_kernel_range, choose_time_step, common_params, lattice
+from . import (Setup, auto, check_kernel_range, choose_time_step, common_params, lattice,
+               run_options)
 
 NAME = "taylor_green3d"
 DESCRIPTION = "exact decaying 3D vortex (ABC/Beltrami or extruded Taylor–Green), periodic cube"
-PARAMS = common_params(nx=16, t_end=1.0, c0=15.0, output_interval=0.05, wall=None,
+PARAMS = common_params(nx=16, t_end=1.0, output_interval=0.05, wall=None,
+                       c0_doc="15 U (10 × the ABC flow's 1.5 U mean peak; see build)",
                        h_over_dx=1.5, tait_xi=1.0, tait_C=-1.0) + [
     Param("re", 100.0, "float", "", "Reynolds number U L / ν", lo=0, lo_open=True),
     Param("flow", "abc", "str", "", "exact solution: abc (Beltrami, 3D) or tg2d (extruded)",
@@ -95,7 +97,11 @@ def build(cfg: dict) -> Setup:
     dx = 1.0 / cfg["nx"]
     h = cfg["h_over_dx"] * dx
     nu = 1.0 / cfg["re"]
-    eos = Tait(rho0=1.0, c0=cfg["c0"], xi=cfg["tait_xi"], C=cfg["tait_C"])
+    derived = {"dx": dx, "h": h, "nu": nu}
+    peak = {"abc": math.sqrt(2.0), "tg2d": 1.0}[cfg["flow"]]   # max |u(0)|, exact
+    c0 = auto(cfg, derived, "c0", 10 * math.ceil(2 * peak) / 2,
+              f"10 × the peak speed {peak:.4g} U rounded up to 0.5 U")
+    eos = Tait(rho0=1.0, c0=c0, xi=cfg["tait_xi"], C=cfg["tait_C"])
     x = lattice([0, 0, 0], [1, 1, 1], dx)
     u, p = exact(x, 0.0, cfg["re"], cfg["flow"])
     # the pressure is defined up to a constant: take the one with mean 0, so that the
@@ -109,6 +115,29 @@ def build(cfg: dict) -> Setup:
     u_max = float(np.linalg.norm(u, axis=1).max())
     dt, limit, lims = choose_time_step(cfg, h=h, c0=eos.c0, u_max=u_max, nu=nu, a_max=0.0,
                                        visc_scale=model.visc_scale)
+    derived["dt_limits"] = lims
     return Setup(state=state, model=model, dt=dt, dt_limit=limit, t_end=cfg["t_end"],
-                 derived={"dx": dx, "h": h, "nu": nu, "dt_limits": lims},
-                 reference=lambda t: kinetic_energy_ratio(t, cfg["re"], cfg["flow"]))
+                 derived=derived,
+                 reference=lambda t: kinetic_energy_ratio(t, cfg["re"], cfg["flow"]),
+                 **run_options(cfg))
+
+
+def validate(result_dir, *, stream=None) -> list[dict]:
+    """The kinetic energy's decay rate against the exact one (:func:`decay_rate`)."""
+    from ..io import open_result
+    from .taylor_green import decay_rate_of
+    res = open_result(result_dir)
+    cfg = res.attrs["config"]
+    exact_rate = decay_rate(cfg["re"], cfg["flow"])
+    rel = decay_rate_of(res) / exact_rate - 1
+    if stream is not None:
+        print(f"taylor_green3d ({cfg['flow']}): KE decay rate / exact − 1 = {rel:+.4f}",
+              file=stream)
+    return [{"validation": f"3D decaying vortex ({cfg['flow']}), Re = {cfg['re']:g} (exact)",
+             "metric": f"KE decay rate / {exact_rate:.4f} − 1, fit over 0 ≤ t ≤ "
+                       f"{res.times[-1]:.3g}",
+             "value": f"{rel:+.4f}", "target": "within ±0.05", "pass": abs(rel) <= 0.05,
+             "resolution": f"nx = {cfg['nx']} (nx³ particles), h = {cfg['h_over_dx']} dx"}]
+
+
+VALIDATIONS = {"taylor_green3d": {"nx": 24, "flow": "abc", "output_interval": 0.05}}
