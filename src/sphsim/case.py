@@ -127,6 +127,14 @@ class Case:
         """The parameters: defaults, then each layer in turn, converted and checked."""
         return resolve(self.params, *layers)
 
+    def restore(self, stored: dict) -> dict:
+        """The configuration a run stored (in its checkpoint), checked again for a resume."""
+        return self.configure(stored)
+
+    def with_end_time(self, cfg: dict, t_end: float) -> dict:
+        """``cfg`` with the end time replaced (``--t-end``)."""
+        return {**cfg, "t_end": t_end}
+
     def build(self, cfg: dict) -> Setup:
         raise NotImplementedError
 

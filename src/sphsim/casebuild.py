@@ -130,7 +130,8 @@ def _periodic(dom, r, dim):
 def _solid_particles(shape, dxw, thickness, walls, r, key):
     """The solid's wall particles, less those another solid already has."""
     from .geometry import solid_particles
-    xw, nw, dw = solid_particles(shape, dxw, thickness=thickness)
+    xw, nw, dw = solid_particles(shape, dxw, thickness=thickness,
+                                 origin=np.zeros(shape.dim))
     if walls and len(xw):
         prev = np.concatenate([w[0] for w in walls])
         keys = {tuple(k) for k in np.round(prev / dxw * 2).astype(np.int64)}
@@ -188,7 +189,7 @@ def _fluid(fl, r, dim, dx, base, solids):
         if "shape" not in reg:
             r.fail(f"{key}.shape", "is required")
         s = _shape(reg["shape"], f"{key}.shape", r, dim, base)
-        x = fill(s, dx)
+        x = fill(s, dx, origin=np.zeros(dim))   # one lattice for every region and solid
         for j, prev in enumerate(shapes):
             if len(x) and np.any(prev.sdf(x) < 0):
                 r.fail(f"{key}.shape", f"overlaps fluid.region[{j}]: fluid regions must be "

@@ -129,15 +129,14 @@ def _key_lines(text: str) -> dict[str, int]:
     for n, raw in enumerate(text.splitlines(), 1):
         line = raw.split("#", 1)[0].strip()
         m = re.match(r"^\[\[\s*([^\]]+?)\s*\]\]$", line)
-        if m:
+        if m:        # [[a.b]]: a new item of the array a.b (a resolved to its current item)
             name = m.group(1)
-            parent = name.rsplit(".", 1)[0] if "." in name else ""
-            base = _resolve_prefix(name, counts)
+            parent, _, last = name.rpartition(".")
+            base = f"{_resolve_prefix(parent, counts)}.{last}" if parent else last
             i = counts.get(base, -1) + 1
             counts[base] = i
             table = f"{base}[{i}]"
             lines.setdefault(table, n)
-            del parent
             continue
         m = re.match(r"^\[\s*([^\]]+?)\s*\]$", line)
         if m:
@@ -240,8 +239,8 @@ class _Reader:
                 import difflib
                 near = difflib.get_close_matches(k, list(allowed), n=1, cutoff=0.5)
                 hint = f" (did you mean '{near[0]}'?)" if near else ""
-                self.fail(f"{key}.{k}", f"is not a known key{hint}; known: "
-                                        f"{', '.join(sorted(allowed))}")
+                self.fail(f"{key}.{k}" if key else k, f"is not a known key{hint}; known: "
+                                                      f"{', '.join(sorted(allowed))}")
         return v
 
 
@@ -260,9 +259,10 @@ def _check_schema(doc: dict, r: _Reader) -> None:
                 r.table(key, ent, {k for k in spec if not k.startswith("_")})
             elif not isinstance(ent, dict):
                 r.fail(key, "must be a table")
-            for k, (typ, req, _) in spec.items():
+            for k, desc in spec.items():
                 if k.startswith("_"):
                     continue
+                typ, req, _ = desc
                 if req and k not in ent:
                     r.fail(f"{key}.{k}", "is required")
                 if k not in ent:
@@ -410,6 +410,17 @@ class CaseFile(Case):
                 _set_dotted(doc, k, v, self.r)
         if any(layers):
             _check_schema(doc, self.r)
+        return doc
+
+    def restore(self, stored: dict) -> dict:
+        """The document a run stored (the file's, with its overrides), checked again."""
+        doc = _deep_copy(stored)
+        _check_schema(doc, self.r)
+        return doc
+
+    def with_end_time(self, cfg: dict, t_end: float) -> dict:
+        doc = _deep_copy(cfg)
+        doc["run"]["t_end"] = t_end
         return doc
 
     def checkpoint_meta(self) -> dict:

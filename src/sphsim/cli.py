@@ -225,6 +225,8 @@ def _add_case_args(p):
     p.add_argument("--out", metavar="DIR")
     p.add_argument("--overwrite", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--force", action="store_true",
+                   help="accept a fixed dt above the stability limit")
     _add_run_control(p)
 
 
@@ -237,8 +239,6 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("case")
     r.add_argument("-h", "--help", action="store_true", help="this case's parameters")
     _add_case_args(r)
-    r.add_argument("--force", action="store_true",
-                   help="accept a fixed dt above the stability limit")
     rs = sub.add_parser("resume", help="continue a run from its checkpoint")
     rs.add_argument("dir")
     rs.add_argument("--t-end", type=float, dest="t_end")

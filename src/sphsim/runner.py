@@ -100,7 +100,7 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
     """
     mod, cfg = configure(case, config_file=config_file, overrides=overrides)
     if t_end is not None:
-        cfg["t_end"] = _end_time(t_end)
+        cfg = mod.with_end_time(cfg, _end_time(t_end))
     if steps is not None and steps < 0:
         raise ConfigError(f"--steps must be ≥ 0, got {steps}")
     setup = mod.build(cfg)
@@ -152,7 +152,7 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
         spec = str(meta["case"])
         text = meta.get("case_text")
         mod = find(spec, text=None if text is None else str(text))
-        cfg = mod.configure({k: v for k, v in meta["config"].items()})
+        cfg = mod.restore(dict(meta["config"]))
         dt = float(meta["dt"])
     except ConfigError as e:
         raise OutputError(f"checkpoint in '{out}': its case cannot be set up again: {e}"
@@ -162,14 +162,13 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     if not (dt > 0):
         raise OutputError(f"checkpoint in '{out}' has a non-positive time step")
     if t_end is not None:
-        cfg["t_end"] = _end_time(t_end)
+        cfg = mod.with_end_time(cfg, _end_time(t_end))
     setup = mod.build(cfg)
     if state.n != setup.state.n or state.dim != setup.state.dim or \
             state.n_fluid != setup.state.n_fluid:
         raise OutputError(f"checkpoint in '{out}' does not match its case's particle set")
     setup.state = state
     setup.dt = dt
-    setup.t_end = cfg["t_end"]
     if steps is None and t_end is None:
         steps = meta.get("steps")   # the run's own end; an explicit --t-end replaces both
     by_steps = steps is not None and state.step >= steps

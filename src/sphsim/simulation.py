@@ -45,6 +45,11 @@ class EveryTime:
         self.interval = float(interval)
         self._last = None
 
+    def start(self, sim) -> None:
+        """Count from the state the run starts at (t = 0, or a resumed run's time): the
+        first multiple due is the next one after it."""
+        self._last = math.floor(sim.state.time / self.interval + 1e-9)
+
     def due(self, sim) -> bool:
         k = math.floor(sim.state.time / self.interval + 1e-9)
         if self._last is None:
@@ -180,6 +185,9 @@ class Simulation:
         """
         st = self.state
         self.integrator.initialize(st)
+        for e in self.callbacks:
+            if hasattr(e.schedule, "start"):
+                e.schedule.start(self)
         if self.writers and self._last_written_step != st.step:
             self.write_now()
         reason = self._finished()
