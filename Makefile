@@ -24,7 +24,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/run.py
 
 validate: $(STAMP)
-	$(VENV)/bin/sphsim validate all --out validation
+	$(VENV)/bin/sphsim validate all --out validation --with examples/*.toml
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

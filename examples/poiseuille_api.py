@@ -5,14 +5,15 @@ velocity profile with the series solution.
 """
 import numpy as np
 
+from sphsim.case import find
 from sphsim.cases import poiseuille
-from sphsim.config import resolve
 from sphsim.io import ResultWriter
-from sphsim.simulation import EveryTime, EveryWall, ProgressPrinter, Simulation
+from sphsim.simulation import EveryTime, EveryWall, ProgressPrinter
 
-cfg = resolve(poiseuille.PARAMS, {"nx": 16, "t_end": 0.5})   # defaults → your overrides
-setup = poiseuille.build(cfg)                                 # particles + model + δt
-sim = Simulation(setup.model, setup.state, dt=setup.dt, t_end=setup.t_end)
+case = find("poiseuille")                        # or a path: find("my_tank.toml")
+cfg = case.configure({"nx": 16, "t_end": 0.5})   # defaults → your overrides
+setup = case.build(cfg)                          # particles, model, δt, the whole scheme
+sim = setup.simulation()                         # the integrator sphsim run uses
 writer = ResultWriter("out/example_poiseuille", case="poiseuille", dim=2, dx=setup.model.dx,
                       h=setup.model.h, config=cfg, overwrite=True)
 sim.add_writer(lambda s: writer.write_frame(s.state), EveryTime(0.1))

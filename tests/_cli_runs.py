@@ -16,7 +16,7 @@ def case_configs(names, nx, values, max_size):
     @st.composite
     def draw_one(draw):
         name = draw(st.sampled_from(names))
-        params = [p.name for p in cases.get(name).PARAMS] + ["nonsense"]
+        params = [p.name for p in cases.get(name).params] + ["nonsense"]
         over = {"nx": draw(st.sampled_from(nx))}
         over.update(draw(st.dictionaries(st.sampled_from(params), values,
                                          max_size=max_size)))

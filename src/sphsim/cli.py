@@ -124,7 +124,8 @@ def _cmd_validate(args) -> int:
     from .runner import run_case
     from .validation import run_all, validations
     if args.case == "all":
-        run_all(args.out or "validation", names=args.only.split(",") if args.only else None)
+        run_all(args.out or "validation", names=args.only.split(",") if args.only else None,
+                files=args.with_files)
         return 0
     rows = validations()
     if args.case in rows and args.case not in _cases.names():
@@ -256,6 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("case")
     v.add_argument("--re", type=float, help="cavity: the Reynolds number (100, 400, 1000)")
     v.add_argument("--only", metavar="NAMES", help="with 'all': comma-separated subset")
+    v.add_argument("--with", dest="with_files", nargs="*", default=[], metavar="FILE",
+                   help="with 'all': the validation runs of these case files too")
     _add_case_args(v)
     i = sub.add_parser("info", help="summarise a result directory")
     i.add_argument("dir")

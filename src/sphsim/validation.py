@@ -20,10 +20,11 @@ from .runner import run_case
 __all__ = ["validations", "run_all", "run_one", "run_validation"]
 
 
-def validations() -> dict:
-    """Every validation run of every case found by name: row name → (case, parameters)."""
+def validations(files=()) -> dict:
+    """Every validation run of every case found by name, and of the case ``files`` (case
+    files or modules, by path): row name → (case, parameters)."""
     out = {}
-    for name in case_names():
+    for name in [*case_names(), *map(str, files)]:
         case = find(name)
         for row, over in case.validations.items():
             out[row] = (case, over)
@@ -73,19 +74,19 @@ PEERS = [
 ]
 
 
-def run_one(name: str, root="validation", stream=None) -> list[dict]:
+def run_one(name: str, root="validation", stream=None, files=()) -> list[dict]:
     """The rows of the validation run ``name`` (a key of :func:`validations`)."""
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
-    case, over = validations()[name]
+    case, over = validations(files)[name]
     return run_validation(case, root / name, over, name=name, stream=stream)
 
 
-def run_all(root="validation", names=None, stream=None) -> Path:
+def run_all(root="validation", names=None, stream=None, files=()) -> Path:
     """Run the validations (all, or ``names``) and write ``root/report.md``."""
     import sys
     stream = stream or sys.stdout
-    known = validations()
+    known = validations(files)
     unknown = [n for n in (names or []) if n not in known]
     if unknown:
         raise ConfigError(f"no validation named {unknown[0]!r} (known: "
@@ -95,7 +96,7 @@ def run_all(root="validation", names=None, stream=None) -> Path:
     rows = []
     for name in names or known:
         print(f"validating {name} ...", file=stream, flush=True)
-        for row in run_one(name, root):
+        for row in run_one(name, root, files=files):
             print(f"  {row['metric']}: {row['value']} (target {row['target']}) "
                   f"{'PASS' if row['pass'] else 'MISS'}  [{row['wall_s']:.0f} s]",
                   file=stream, flush=True)
