@@ -61,10 +61,10 @@ class Polygon(Shape):
         self.vertices = v
         self.a, self.b = v, np.roll(v, -1, axis=0)
         self.signed_area = 0.5 * float(np.sum(_orient(np.zeros(2), self.a, self.b)))
-        if self.signed_area == 0:
-            raise ConfigError("the polygon has zero area")
         if _crossing_edges(self.a, self.b):
             raise ConfigError("the polygon's edges cross: it must be simple")
+        if self.signed_area == 0:
+            raise ConfigError("the polygon has zero area")
         e = self.b - self.a
         # outward edge normals: right of each edge for counter-clockwise vertices
         s = 1.0 if self.signed_area > 0 else -1.0
