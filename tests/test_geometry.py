@@ -329,6 +329,24 @@ def test_box_tank_equals_box_walls(dim):
     np.testing.assert_array_equal(fluid, lattice(lo, hi, 2 * dxw))
 
 
+def _brute_force(shape, dx, floor=-np.inf):
+    lo, hi = shape.bounds()
+    axes = [a + (np.arange(math.ceil((b - a) / dx)) + 0.5) * dx for a, b in zip(lo, hi)]
+    x = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, shape.dim)
+    s = shape.sdf(x)
+    return x[(s < 0) & (s >= floor)]
+
+
+@pytest.mark.parametrize("name", ["circle", "polygon", "box-hole", "cylinder", "union",
+                                  "intersection", "mesh"])
+def test_block_culling_equals_brute_force(name):
+    shape = Mesh(*icosphere(1)) if name == "mesh" else SHAPES[name]
+    dx = 0.03 if shape.dim == 2 else 0.06
+    np.testing.assert_array_equal(fill(shape, dx), _brute_force(shape, dx))
+    x, _, _ = solid_particles(shape, dx, thickness=2.5 * dx)
+    np.testing.assert_array_equal(x, _brute_force(shape, dx, -2.5 * dx))
+
+
 def test_unbounded_fill_is_a_config_error():
     with pytest.raises(ConfigError, match="unbounded"):
         fill(HalfSpace([0, 0], [0, 1]), 0.1)

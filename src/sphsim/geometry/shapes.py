@@ -6,7 +6,9 @@ Every shape has ``dim`` (2 or 3) and
     the signed distance of each point of ``x`` (N, dim) to the shape's surface, negative
     inside. The primitives' sdf is exact everywhere; a combination's is exact on the
     surface and on one side of it (see :class:`Union`) and elsewhere a lower bound of the
-    distance, with the right sign. Every sdf here is 1-Lipschitz.
+    distance, with the right sign. Every sdf here is 1-Lipschitz (|sdf(x) − sdf(y)| ≤
+    |x − y|), which :func:`~sphsim.geometry.fill` relies on to skip whole blocks of the
+    lattice; a new shape's sdf must be too.
 ``contains(x) -> (N,) bool``
     ``sdf(x) < 0``: a point on the surface belongs to neither side.
 ``normal(x) -> (N, dim)``
@@ -122,6 +124,12 @@ class Box(Shape):
         """The box grown by ``t`` on every side (a tank's outer box: ``inner.grow(T)``)."""
         return Box(self.lo - t, self.hi + t)
 
+    def sdf(self, x):
+        x = as_points(x, self.dim)
+        out = np.linalg.norm(x - np.clip(x, self.lo, self.hi), axis=1)
+        gap = np.minimum(np.min(x - self.lo, axis=1), np.min(self.hi - x, axis=1))
+        return np.where(out > 0, out, -gap)
+
     def sdf_normal(self, x):
         x = as_points(x, self.dim)
         v = x - np.clip(x, self.lo, self.hi)          # to the nearest point of the box
@@ -155,6 +163,9 @@ class Ball(Shape):
             raise ConfigError(f"radius must be positive, got {radius!r}")
         self.radius = float(radius)
         self.dim = self.centre.size
+
+    def sdf(self, x):
+        return np.linalg.norm(as_points(x, self.dim) - self.centre, axis=1) - self.radius
 
     def sdf_normal(self, x):
         x = as_points(x, self.dim)
@@ -269,6 +280,9 @@ class Union(Shape):
     def __init__(self, a: Shape, b: Shape):
         self.a, self.b, self.dim = a, b, a.dim
 
+    def sdf(self, x):
+        return np.minimum(self.a.sdf(x), self.b.sdf(x))
+
     def sdf_normal(self, x):
         (da, na), (db, nb) = self.a.sdf_normal(x), self.b.sdf_normal(x)
         first = da <= db
@@ -285,6 +299,9 @@ class Intersection(Shape):
     def __init__(self, a: Shape, b: Shape):
         self.a, self.b, self.dim = a, b, a.dim
 
+    def sdf(self, x):
+        return np.maximum(self.a.sdf(x), self.b.sdf(x))
+
     def sdf_normal(self, x):
         (da, na), (db, nb) = self.a.sdf_normal(x), self.b.sdf_normal(x)
         first = da >= db
@@ -300,6 +317,9 @@ class Complement(Shape):
 
     def __init__(self, a: Shape):
         self.a, self.dim = a, a.dim
+
+    def sdf(self, x):
+        return -self.a.sdf(x)
 
     def sdf_normal(self, x):
         d, n = self.a.sdf_normal(x)
