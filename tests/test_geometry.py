@@ -347,6 +347,21 @@ def test_block_culling_equals_brute_force(name):
     np.testing.assert_array_equal(x, _brute_force(shape, dx, -2.5 * dx))
 
 
+def test_periodic_channel_walls_equal_box_walls():
+    L, H, dxw = 1.0, 0.4, 0.02
+    layers = 4
+    T = layers * dxw
+    slabs = Box([0, -T], [L, 0]) | Box([0, H], [L, H + T])
+    wet = HalfSpace([0, 0], [0, -1]) & HalfSpace([0, H], [0, 1])   # the channel, 0 < y < H
+    x, n, depth = solid_particles(slabs, dxw, thickness=T, fluid=wet)
+    walls = box_walls([0, 0], [L, H], dxw, layers, sides=["periodic", (True, True)], rho0=1.0)
+    order = np.lexsort(walls.x.T[::-1])
+    np.testing.assert_allclose(x, walls.x[order], rtol=0, atol=1e-14)
+    n_ref, d_ref = box_wall_geometry(x, np.full(len(x), Kind.WALL), [-np.inf, 0], [np.inf, H])
+    np.testing.assert_allclose(n, n_ref, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(depth, d_ref, rtol=0, atol=1e-14)
+
+
 def test_unbounded_fill_is_a_config_error():
     with pytest.raises(ConfigError, match="unbounded"):
         fill(HalfSpace([0, 0], [0, 1]), 0.1)
@@ -394,6 +409,9 @@ def test_stl_sphere(tmp_path, binary):
     r_in = float(np.min(np.abs(ref.sdf(np.zeros((1, 3))))))     # the nearest face
     assert_count_bound(len(fill(m, dx)), dx, 3, 4 / 3 * math.pi * (r_in - w) ** 3,
                        4 / 3 * math.pi * (1 + w) ** 3)
+    cube = tmp_path / "cube.stl"
+    write_stl(cube, *cube_mesh([0, 0, 0], [1, 2, 3]), binary=binary)
+    assert Mesh.from_stl(cube).measure() == 6.0                 # integers: float32 exact
 
 
 def _one_line_config_error(fn, match):

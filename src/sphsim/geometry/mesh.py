@@ -231,7 +231,8 @@ class Mesh(Shape):
         return nf[j]
 
     def bounds(self):
-        return self.vertices[np.unique(self.faces)].min(0), self.vertices[np.unique(self.faces)].max(0)
+        v = self.triangles.reshape(-1, 3)
+        return v.min(axis=0), v.max(axis=0)
 
     def measure(self):
         return self._volume
