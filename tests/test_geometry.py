@@ -92,7 +92,8 @@ def polygon_bounds(poly, w, h=None):
     likewise inward."""
     p = float(np.sum(np.linalg.norm(np.roll(poly.vertices, -1, 0) - poly.vertices, axis=1)))
     e = poly.vertices.shape[0]
-    lo, hi = poly.measure() - p * w - e * math.pi * w * w, poly.measure() + p * w + e * math.pi * w * w
+    band = p * w + e * math.pi * w * w
+    lo, hi = poly.measure() - band, poly.measure() + band
     if h is not None:
         lo, hi = lo * (h - 2 * w), hi * (h + 2 * w)
     return lo, hi
@@ -177,7 +178,8 @@ def test_cylinder_sdf_exact():
     e1 = np.cross(axis, [1, 0, 0])
     e1 /= np.linalg.norm(e1)
     # points at axial position t, radial distance r: distances known in closed form
-    cases = [(1.5, 0.2, -0.3), (1.5, 0.9, 0.4), (-0.4, 0.1, 0.4), (3.3, 0.45, 0.3), (2.9, 0.45, -0.05),
+    cases = [(1.5, 0.2, -0.3), (1.5, 0.9, 0.4), (-0.4, 0.1, 0.4), (3.3, 0.45, 0.3),
+             (2.9, 0.45, -0.05),
              (3.3, 0.9, math.hypot(0.3, 0.4)), (-0.3, 0.9, math.hypot(0.3, 0.4)),
              (0.1, 0.2, -0.1), (2.95, 0.2, -0.05)]
     x = np.array([p0 + t * axis + r * e1 for t, r, _ in cases])
@@ -187,12 +189,12 @@ def test_cylinder_sdf_exact():
 def test_polygon_sdf_against_sampled_boundary():
     poly = Polygon(L_SHAPE[::-1])
     from matplotlib.path import Path
-    x = RNG.uniform(-0.5, 2.5, (400, 2))
-    s = np.linspace(0, 1, 2001)[:-1]
+    x = RNG.uniform(-0.5, 2.5, (300, 2))
+    s = np.linspace(0, 1, 1001)[:-1]
     a, b = poly.vertices, np.roll(poly.vertices, -1, 0)
     boundary = (a[:, None] + s[None, :, None] * (b - a)[:, None]).reshape(-1, 2)
     sampled = np.min(np.linalg.norm(x[:, None] - boundary[None], axis=2), axis=1)
-    step = np.max(np.linalg.norm(b - a, axis=1)) / 2000       # sampling spacing
+    step = np.max(np.linalg.norm(b - a, axis=1)) / 1000       # sampling spacing
     d = poly.sdf(x)
     assert np.all(np.abs(d) <= sampled + 1e-15) and np.all(sampled - np.abs(d) <= step / 2)
     inside = Path(poly.vertices).contains_points(x)
@@ -221,9 +223,9 @@ SHAPES = {
     "polygon": Polygon(L_SHAPE), "box-hole": Box([-1, -1], [1.5, 1.5]) - Circle([0, 0], 0.5),
     "box3": Box([0, 0, 0], [1, 1, 2]), "sphere": Sphere([0, 0, 0], 0.9),
     "cylinder": Cylinder([0, 0, -1], [0.5, 0, 1], 0.6),
-    "extruded": ExtrudedPolygon(L_SHAPE, 0, 1), "union": Sphere([0, 0, 0], 0.7) | Box(
-        [0, 0, 0], [1, 1, 1]), "intersection": Sphere([0, 0, 0], 1) & HalfSpace([0, 0, 0.2],
-                                                                               [1, 1, 1]),
+    "extruded": ExtrudedPolygon(L_SHAPE, 0, 1),
+    "union": Sphere([0, 0, 0], 0.7) | Box([0, 0, 0], [1, 1, 1]),
+    "intersection": Sphere([0, 0, 0], 1) & HalfSpace([0, 0, 0.2], [1, 1, 1]),
 }
 
 

@@ -3,8 +3,9 @@
 Both lay points on the cell-centred lattice origin + (i + ½) dx (i an integer vector), the
 convention of :func:`sphsim.cases.lattice` and :func:`sphsim.walls.box_walls`; ``origin``
 defaults to the low corner of the shape's bounds, so a box [lo, hi] filled at dx gives the
-same points, in the same order (the last axis fastest), as ``lattice(lo, hi, dx)``. The sdf is evaluated point by point
-only in blocks of the lattice that the surface crosses (see :func:`_select`).
+same points, in the same order (the last axis fastest), as ``lattice(lo, hi, dx)``. The
+sdf is evaluated point by point only in the blocks of the lattice that the surface crosses
+(see :func:`_select`).
 """
 from __future__ import annotations
 

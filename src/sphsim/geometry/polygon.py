@@ -68,7 +68,8 @@ class Polygon(Shape):
         e = self.b - self.a
         # outward edge normals: right of each edge for counter-clockwise vertices
         s = 1.0 if self.signed_area > 0 else -1.0
-        self.edge_normal = s * np.stack([e[:, 1], -e[:, 0]], 1) / np.linalg.norm(e, axis=1)[:, None]
+        self.edge_normal = (s * np.stack([e[:, 1], -e[:, 0]], 1)
+                            / np.linalg.norm(e, axis=1)[:, None])
         self.dim = 2
 
     def sdf_normal(self, x):
