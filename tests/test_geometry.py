@@ -349,6 +349,23 @@ def test_block_culling_equals_brute_force(name):
     np.testing.assert_array_equal(x, _brute_force(shape, dx, -2.5 * dx))
 
 
+def test_open_top_tank_equals_box_walls_below_the_top():
+    lo, hi, dxw, layers = np.array([0.0, 0.0]), np.array([1.0, 0.5]), 0.025, 3
+    T = layers * dxw
+    wet = Box(lo, [hi[0], hi[1] + 3 * T])                         # open at y+: carried up
+    tank = Box(lo - T, hi + T) - wet
+    x, n, depth = solid_particles(tank, dxw, thickness=T, fluid=wet)
+    below = x[:, 1] < hi[1]
+    walls = box_walls(lo, hi, dxw, layers, sides=[(True, True), (True, False)], rho0=1.0)
+    order = np.lexsort(walls.x.T[::-1])
+    np.testing.assert_allclose(x[below], walls.x[order], rtol=0, atol=1e-14)
+    n_ref, d_ref = box_wall_geometry(x[below], np.full(below.sum(), Kind.WALL), lo, hi)
+    np.testing.assert_allclose(n[below], n_ref, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(depth[below], d_ref, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(n[~below], [[np.sign(0.5 - xx[0]), 0] for xx in x[~below]],
+                               atol=0)                              # side walls above: level
+
+
 def test_periodic_channel_walls_equal_box_walls():
     L, H, dxw = 1.0, 0.4, 0.02
     layers = 4
