@@ -1,0 +1,280 @@
+"""``sphsim render DIR``: an animation (GIF, MP4) or a strip of chosen frames (PNG).
+
+:func:`render` reads a result directory (:func:`sphsim.io.open_result`) and draws its
+frames with :mod:`sphsim.plotting`: particles as discs one particle spacing across, fluid
+coloured by a field over one colour range for the whole animation, walls in grey beneath,
+the time in the title. GIFs are written with matplotlib's PillowWriter (Pillow ships with
+matplotlib) on one palette for all frames; MP4 with the ffmpeg binary of the optional
+``video`` extra (imageio-ffmpeg). A progress bar (frames done / total, ETA) goes to
+stderr. ``add_parser`` and ``run_from_args`` are the ``render`` subcommand. Every problem
+with the input is a :class:`~sphsim.config.ConfigError` (an :class:`~sphsim.io.OutputError`
+for a missing or damaged result) with a one-line message.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import plotting as pl
+from .config import ConfigError
+
+__all__ = ["render", "add_parser", "run_from_args", "FORMATS"]
+
+FORMATS = ("gif", "mp4", "png")
+MP4_HINT = "MP4 output needs the 'video' extra: pip install 'sphsim[video]' (imageio-ffmpeg)"
+
+
+# ---------------------------------------------------------------------------------------
+# progress and writers
+
+class _Progress:
+    """``label [#####.....] 12/40 frames  ETA 3 s`` on a stream: redrawn in place on a
+    terminal (at most 5 times a second), a line every tenth of the frames otherwise."""
+
+    def __init__(self, total: int, label: str, stream, enabled: bool):
+        self.total, self.label, self.stream, self.enabled = total, label, stream, enabled
+        self.t0 = self.last = time.perf_counter()
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self.next_line = 0
+
+    def update(self, done: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        end = done == self.total
+        if self.tty and not end and now - self.last < 0.2:
+            return
+        if not self.tty and not end and done < self.next_line:
+            return
+        self.last, self.next_line = now, done + max(1, self.total // 10)
+        rate = (now - self.t0) / done if done else 0.0
+        bar = "#" * round(20 * done / self.total)
+        eta = f"{rate * (self.total - done):.0f} s" if done else "?"
+        text = f"{self.label} [{bar:<20}] {done}/{self.total} frames  ETA {eta}"
+        if end:
+            text = f"{self.label} [{bar}] {done}/{self.total} frames in {now - self.t0:.1f} s"
+        self.stream.write(("\r" + text + ("\n" if end else "")) if self.tty else text + "\n")
+        self.stream.flush()
+
+
+def _gif_writer(fps: float, colours: np.ndarray):
+    """matplotlib's PillowWriter with one palette for every frame and no dithering: the
+    colour map sampled at len(colours) points, the rest of the 256 entries the
+    median-cut colours of a few frames (walls, text, antialiased edges). Pillow's own
+    conversion uses a fixed web palette that bands the colour map."""
+    from matplotlib.animation import PillowWriter
+    from PIL import Image
+
+    class GifWriter(PillowWriter):
+        def finish(self):
+            frames = [f.convert("RGB") for f in self._frames]
+            w, h = frames[0].size
+            pick = sorted({0, len(frames) // 3, 2 * len(frames) // 3, len(frames) - 1})
+            montage = Image.new("RGB", (w, h * len(pick)))
+            for k, i in enumerate(pick):
+                montage.paste(frames[i], (0, h * k))
+            rest = montage.quantize(colors=256 - len(colours), method=Image.Quantize.MEDIANCUT,
+                                    dither=Image.Dither.NONE).getpalette()
+            entries = np.round(255 * colours[:, :3]).astype(np.uint8).ravel().tolist()
+            palette = Image.new("P", (1, 1))
+            palette.putpalette((entries + rest)[:768])
+            quantized = [f.quantize(palette=palette, dither=Image.Dither.NONE)
+                         for f in frames]
+            quantized[0].save(self.outfile, save_all=True, append_images=quantized[1:],
+                              duration=round(1000 / self.fps), loop=0)
+
+    return GifWriter(fps=fps)
+
+
+def _movie_writer(fmt: str, fps: float, colours: np.ndarray):
+    from matplotlib import animation
+    if fmt == "gif":
+        return _gif_writer(fps, colours)
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise ConfigError(MP4_HINT) from None
+    import matplotlib
+    matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+    return animation.FFMpegWriter(fps=fps, codec="h264",
+                                  extra_args=["-pix_fmt", "yuv420p", "-crf", "20"])
+
+
+# ---------------------------------------------------------------------------------------
+# the entry point
+
+def _reference_density(result, first: dict) -> float:
+    """ρ0: the case's ``rho0`` parameter, else the lattice value m/dx^d of the fluid
+    (particles start on a lattice of spacing dx with m = ρ0 dx^d)."""
+    cfg = result.attrs.get("config", {})
+    if isinstance(cfg.get("rho0"), (int, float)) and cfg["rho0"] > 0:
+        return float(cfg["rho0"])
+    m = first["mass"][first["kind"] == 0]
+    return float(np.median(m)) / result.attrs["dx"] ** result.dim if len(m) else 1.0
+
+
+def _wall_spacing(result) -> float:
+    """The wall particles' spacing: the wall model's ``wall_spacing`` × dx (dx if unknown)."""
+    from .walls import MODELS
+    model = MODELS.get(result.attrs.get("config", {}).get("wall"))
+    return float(getattr(model, "wall_spacing", 1.0)) * result.attrs["dx"]
+
+
+def _frame_indices(n: int, frames, every: int) -> list[int]:
+    if frames is None:
+        return list(range(0, n, every))
+    out = []
+    for i in frames:
+        if not isinstance(i, (int, np.integer)) or isinstance(i, bool) or not -n <= i < n:
+            raise ConfigError(f"frame {i!r} is not a frame index of this result "
+                              f"({n} frames: 0 … {n - 1}, or negative from the end)")
+        if int(i) % n not in out:
+            out.append(int(i) % n)
+    if not out:
+        raise ConfigError("--frames lists no frame")
+    return out
+
+
+def _check_options(fmt, frames, every, fps, dpi) -> str:
+    if fmt is None:
+        fmt = "png" if frames is not None else "gif"
+    if fmt not in FORMATS:
+        raise ConfigError(f"unknown format '{fmt}' (known: {', '.join(FORMATS)})")
+    if frames is not None and fmt != "png":
+        raise ConfigError(f"--frames draws a PNG strip, not a {fmt}: leave out --format")
+    if not (isinstance(every, (int, np.integer)) and every >= 1):
+        raise ConfigError(f"--every must be a positive integer, got {every!r}")
+    if not (isinstance(fps, (int, float)) and fps > 0 and math.isfinite(fps)):
+        raise ConfigError(f"--fps must be a positive number, got {fps!r}")
+    if dpi is not None and not (isinstance(dpi, (int, float)) and 10 <= dpi <= 1000):
+        raise ConfigError(f"dpi must lie in [10, 1000], got {dpi!r}")
+    return fmt
+
+
+def render(result_dir, *, field: str = "speed", out=None, fmt: str | None = None,
+           every: int = 1, frames=None, fps: float = 15, slice: str | None = None,
+           projection: bool = False, vmin: float | None = None, vmax: float | None = None,
+           dpi: float | None = None, progress: bool = True, stream=None) -> Path:
+    """Render the result in ``result_dir``; returns the path written.
+
+    An animation of every ``every``-th frame (``fmt`` "gif", the default, or "mp4"), or with
+    ``frames`` (indices, negative from the end, e.g. ``[0, n // 2, -1]``) or ``fmt="png"``
+    (then frames 0, n // 2, -1) a PNG with one panel per frame. ``field``: a name in
+    :data:`sphsim.plotting.FIELDS` or an alias. ``slice`` ("z=0.5") or ``projection`` pick
+    the plane of a 3D run (default: the slice through the middle of the fluid in z).
+    ``vmin`` / ``vmax`` fix the colour range (default: robust, over the run). ``out``
+    defaults to ``DIR/render/<field>.<fmt>`` or ``DIR/render/<field>_frames.png``. ``dpi``
+    defaults to 100 (animations) or 150 (PNG). Progress goes to ``stream`` (stderr) unless
+    ``progress=False``.
+    """
+    from .io import open_result
+    fmt = _check_options(fmt, frames, every, fps, dpi)
+    result = open_result(result_dir)
+    if result.n_frames == 0:
+        raise ConfigError(f"the result in {result.path} has no frames to render")
+    fld = pl.get_field(field, result.dim)
+    if fmt == "png" and frames is None:
+        frames = [0, result.n_frames // 2, -1]
+    indices = _frame_indices(result.n_frames, frames, every)
+    first = result.frame(indices[0])
+    dx = float(result.attrs["dx"])
+    view = pl.make_view(result.dim, dx, first, slice, projection)
+    rho0 = _reference_density(result, first)
+    values, extent = pl.scan(result, indices, fld, view, rho0)
+    lo, hi, signed = pl.colour_range(values, fld.signed, vmin, vmax)
+    kinds = max(int(first["kind"].max()) + 1, 2)
+    mappable = pl.colour_map(fld, lo, hi, signed, kinds)
+    out = _output_path(result.path, out, fld.name, fmt)
+    fig, axes, cax = pl.make_figure(len(indices) if fmt == "png" else 1, extent,
+                                    panel_in=3.2 if fmt == "png" else 4.8,
+                                    dpi=dpi or (150 if fmt == "png" else 100))
+    where = view.describe()
+    label = f"{result.attrs.get('case', '')}{', ' + where if where else ''}\n"
+    # GIF: crisp disc edges, far fewer colours for its 256-colour palette, half the size
+    panels = [pl.Panel(ax, field=fld, view=view, mappable=mappable,
+                       sizes=(dx, _wall_spacing(result)), label=label, ylabel=k == 0,
+                       antialiased=fmt != "gif") for k, ax in enumerate(axes)]
+    pl.colour_bar(fig, cax, mappable, fld, kinds)
+    bar = _Progress(len(indices), f"render {out.name}", stream or sys.stderr, progress)
+    frame = (lambda k: first if k == 0 else result.frame(indices[k]))
+    if fmt == "png":
+        for k, panel in enumerate(panels):
+            panel.draw(frame(k), rho0)
+            bar.update(k + 1)
+        fig.savefig(out, dpi=fig.dpi)
+        return out
+    writer = _movie_writer(fmt, fps, mappable.cmap(np.linspace(0, 1, 160)))
+    with writer.saving(fig, str(out), fig.dpi):
+        for k in range(len(indices)):
+            panels[0].draw(frame(k), rho0)
+            writer.grab_frame()
+            bar.update(k + 1)
+    return out
+
+
+def _output_path(result_path: Path, out, field: str, fmt: str) -> Path:
+    if out is None:
+        name = f"{field}_frames.png" if fmt == "png" else f"{field}.{fmt}"
+        out = result_path / "render" / name
+    out = Path(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot create {out.parent}: {exc.strerror}") from None
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# the command line
+
+def add_parser(subparsers):
+    """Add the ``render`` subcommand to ``subparsers``; returns its parser."""
+    p = subparsers.add_parser("render", help="draw a run: GIF or MP4 animation, PNG strip",
+                              description="Draw a result: an animation of its frames or a "
+                                          "PNG strip of chosen frames.")
+    p.add_argument("dir", help="the result directory")
+    p.add_argument("--field", default="speed",
+                   help=f"colour field: {', '.join(pl.FIELDS)} (default speed)")
+    p.add_argument("--format", choices=FORMATS, dest="fmt",
+                   help="gif (default), mp4 (needs the 'video' extra) or png (a strip)")
+    p.add_argument("--every", type=int, default=1, metavar="N",
+                   help="animate every N-th frame (default 1)")
+    p.add_argument("--frames", metavar="I,J,...",
+                   help="a PNG strip of these frames, e.g. 0,10,-1 (default with --format "
+                        "png: first, middle, last)")
+    p.add_argument("--fps", type=float, default=15.0, help="frames per second (default 15)")
+    p.add_argument("--slice", metavar="AXIS=VALUE",
+                   help="3D: the particles within dx of a plane, e.g. z=0.5 (default: the "
+                        "middle of the fluid in z)")
+    p.add_argument("--projection", action="store_true", help="3D: project onto x-y")
+    p.add_argument("--vmin", type=float, help="colour range minimum (default: robust)")
+    p.add_argument("--vmax", type=float, help="colour range maximum (default: robust)")
+    p.add_argument("--dpi", type=float, help="pixels per inch (default 100; png 150)")
+    p.add_argument("--out", metavar="FILE",
+                   help="output file (default DIR/render/FIELD.gif, FIELD_frames.png)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def _parse_frames(text: str | None):
+    if text is None:
+        return None
+    try:
+        return [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise ConfigError(f"--frames expects integers separated by commas, got "
+                          f"{text!r}") from None
+
+
+def run_from_args(args) -> int:
+    """Run ``sphsim render`` with the parsed ``args``; prints the file written."""
+    path = render(args.dir, field=args.field, out=args.out, fmt=args.fmt, every=args.every,
+                  frames=_parse_frames(args.frames), fps=args.fps, slice=args.slice,
+                  projection=args.projection, vmin=args.vmin, vmax=args.vmax, dpi=args.dpi,
+                  progress=not args.quiet)
+    print(path)
+    return 0
