@@ -120,7 +120,7 @@ def test_3d_slice_projection_and_default(hydro3d, tmp_path):
     for kw in ({"projection": True}, {"slice": "x=0.3", "field": "u_z"},
                {"slice": "y=0.4", "field": "pressure"}):
         img = np.asarray(Image.open(render(hydro3d, frames=[-1], out=tmp_path / "s.png",
-                                           progress=False, **kw)).convert("RGB"))
+                                           dpi=72, progress=False, **kw)).convert("RGB"))
         assert near(img, WALL, 4).sum() > 1000 and len(colours(img)) > 50
 
 

@@ -3,11 +3,11 @@
 Each particle is drawn one particle spacing across in data units, so a lattice of fluid
 tiles the plane at any particle count: as a disc while it spans at least
 :data:`DISC_PIXELS` pixels; below that as the pixels nearer to it than to any other
-particle (discs of a pixel or two leave a moiré of background between them). Up to
-:data:`SPLAT_ABOVE` discs are one scatter collection whose marker sizes follow from the
-axes' transform; more, or nearest-particle cells, are painted into an image the size of
-the axes (:func:`splat`): Agg costs about 20 µs a marker (seconds a frame at 10^5), the
-image a few numpy passes. Fluid particles are coloured by a field (:data:`FIELDS`); walls
+particle (discs of a pixel or two leave a moiré of background between them), except in
+a projection, whose depth order this would mix. Up to :data:`SPLAT_ABOVE` discs are one
+scatter collection whose marker sizes follow from the axes' transform; more, or
+nearest-particle cells, are painted into an image the size of the axes (:func:`splat`):
+Agg costs tens of µs a marker (seconds a frame at 10^5), the image a few numpy passes. Fluid particles are coloured by a field (:data:`FIELDS`); walls
 are grey beneath them. The colour range (:func:`colour_range`) is the 1st to 99th
 percentile of the fluid's values over up to :data:`SAMPLE_FRAMES` frames spread over the
 rendered ones, symmetric about zero for signed fields, unless bounds are given. A 3D run
@@ -127,6 +127,10 @@ class View:
         dist = np.abs(depth - self.plane)
         keep = np.flatnonzero(dist <= self.dx)
         return keep[np.argsort(-dist[keep], kind="stable")]   # the nearest on top
+
+    @property
+    def projection(self) -> bool:
+        return self.normal is not None and self.plane is None
 
     def describe(self) -> str:
         if self.normal is None:
@@ -342,8 +346,11 @@ class Panel:
             rgb[wall] = WALL_RGB
         diam = np.where(wall, self.sizes[1], self.sizes[0])
         pixels = self._pixels_per_unit() * min(self.sizes)
-        if len(sel) > SPLAT_ABOVE or pixels < DISC_PIXELS:
-            self._draw_image(xy, rgb, diam, nearest=pixels < DISC_PIXELS)
+        # a projection keeps its depth order (the highest on top), and its layers fill the
+        # gaps between discs; nearest-particle cells would mix the depths
+        nearest = pixels < DISC_PIXELS and not self.view.projection
+        if len(sel) > SPLAT_ABOVE or nearest:
+            self._draw_image(xy, rgb, diam, nearest=nearest)
         else:
             self._draw_points(xy, rgb, diam)
         self.ax.set_title(f"{self.label}t = {fr['time']:.3f} s  (step {fr['step']})",

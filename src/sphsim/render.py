@@ -63,29 +63,31 @@ class _Progress:
 
 def _gif_writer(fps: float, colours: np.ndarray):
     """matplotlib's PillowWriter with one palette for every frame and no dithering: the
-    colour map sampled at len(colours) points, the rest of the 256 entries the
-    median-cut colours of a few frames (walls, text, antialiased edges). Pillow's own
-    conversion uses a fixed web palette that bands the colour map."""
+    colour map sampled at len(colours) points, the rest of the 256 entries the median-cut
+    colours of the first frame (walls, text, antialiased edges). Pillow's own conversion
+    uses a fixed web palette that bands the colour map. Each frame is kept as palette
+    indices, one byte a pixel."""
     from matplotlib.animation import PillowWriter
     from PIL import Image
 
     class GifWriter(PillowWriter):
+        palette = None
+
+        def grab_frame(self, **savefig_kwargs):
+            super().grab_frame(**savefig_kwargs)
+            frame = self._frames[-1].convert("RGB")
+            if self.palette is None:
+                rest = frame.quantize(colors=256 - len(colours),
+                                      method=Image.Quantize.MEDIANCUT,
+                                      dither=Image.Dither.NONE).getpalette()
+                entries = np.round(255 * colours[:, :3]).astype(np.uint8).ravel().tolist()
+                self.palette = Image.new("P", (1, 1))
+                self.palette.putpalette((entries + rest)[:768])
+            self._frames[-1] = frame.quantize(palette=self.palette, dither=Image.Dither.NONE)
+
         def finish(self):
-            frames = [f.convert("RGB") for f in self._frames]
-            w, h = frames[0].size
-            pick = sorted({0, len(frames) // 3, 2 * len(frames) // 3, len(frames) - 1})
-            montage = Image.new("RGB", (w, h * len(pick)))
-            for k, i in enumerate(pick):
-                montage.paste(frames[i], (0, h * k))
-            rest = montage.quantize(colors=256 - len(colours), method=Image.Quantize.MEDIANCUT,
-                                    dither=Image.Dither.NONE).getpalette()
-            entries = np.round(255 * colours[:, :3]).astype(np.uint8).ravel().tolist()
-            palette = Image.new("P", (1, 1))
-            palette.putpalette((entries + rest)[:768])
-            quantized = [f.quantize(palette=palette, dither=Image.Dither.NONE)
-                         for f in frames]
-            quantized[0].save(self.outfile, save_all=True, append_images=quantized[1:],
-                              duration=round(1000 / self.fps), loop=0)
+            self._frames[0].save(self.outfile, save_all=True, append_images=self._frames[1:],
+                                 duration=round(1000 / self.fps), loop=0)
 
     return GifWriter(fps=fps)
 
@@ -98,10 +100,13 @@ def _movie_writer(fmt: str, fps: float, colours: np.ndarray):
         import imageio_ffmpeg
     except ImportError:
         raise ConfigError(MP4_HINT) from None
-    import matplotlib
-    matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
-    return animation.FFMpegWriter(fps=fps, codec="h264",
-                                  extra_args=["-pix_fmt", "yuv420p", "-crf", "20"])
+
+    class Writer(animation.FFMpegWriter):   # the extra's ffmpeg, not rcParams' one
+        @classmethod
+        def bin_path(cls):
+            return imageio_ffmpeg.get_ffmpeg_exe()
+
+    return Writer(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p", "-crf", "20"])
 
 
 # ---------------------------------------------------------------------------------------
