@@ -14,7 +14,7 @@ from PIL import Image, ImageSequence
 
 from sphsim import plotting as pl
 from sphsim.config import ConfigError
-from sphsim.io import ResultWriter, open_result
+from sphsim.io import OutputError, ResultWriter, open_result
 from sphsim.render import MP4_HINT, add_parser, render, run_from_args
 from sphsim.runner import run_case
 
@@ -80,6 +80,15 @@ def test_every_and_out(cavity, tmp_path):
         assert im.info.get("loop") == 0
 
 
+def test_format_from_the_output_name(cavity, tmp_path):
+    out = render(cavity, out=tmp_path / "strip.PNG", progress=False)   # frames 0, 3, -1
+    assert Image.open(out).format == "PNG"
+    out = render(cavity, out=tmp_path / "noext", fmt="png", frames=[1], progress=False)
+    assert out == tmp_path / "noext" and Image.open(out).format == "PNG"
+    with pytest.raises(OutputError, match="cannot write"):
+        render(cavity, out=tmp_path / "noext" / "a.gif", progress=False)   # under a file
+
+
 def test_png_strip_of_chosen_frames(cavity):
     out = render(cavity, frames=[0, 3, -1], field="pressure", progress=False)
     assert out == cavity / "render" / "pressure_frames.png"
@@ -92,18 +101,19 @@ def test_png_strip_of_chosen_frames(cavity):
     assert all(near(p, WALL, 4).sum() > 1000 for p in panels)
 
 
-def test_fields_and_progress(cavity, tmp_path):
+def test_fields_and_progress(cavity, tmp_path, capsys):
     stream = io.StringIO()
     for name in ("u_x", "v", "density", "density_deviation", "kind"):
         render(cavity, field=name, frames=[-1], out=tmp_path / f"{name}.png",
-               stream=stream)
+               progress=stream)
     assert (tmp_path / "v.png").is_file()
     text = stream.getvalue()
     assert text.count("1/1 frames in") == 5
-    quiet = io.StringIO()
-    render(cavity, field="speed", frames=[-1], out=tmp_path / "q.png", progress=False,
-           stream=quiet)
-    assert quiet.getvalue() == ""
+    capsys.readouterr()
+    render(cavity, field="speed", frames=[-1], out=tmp_path / "q.png", progress=False)
+    assert capsys.readouterr().err == ""
+    render(cavity, field="speed", frames=[-1], out=tmp_path / "q.png")   # stderr
+    assert "render q.png [####################] 1/1 frames in" in capsys.readouterr().err
 
 
 def test_kind_colours_every_particle(cavity, tmp_path):
@@ -133,7 +143,9 @@ def test_3d_slice_projection_and_default(hydro3d, tmp_path):
     ({"fmt": "avi"}, "unknown format"),
     ({"every": 0}, "--every"),
     ({"fps": -1}, "--fps"),
-    ({"vmin": 2.0, "vmax": 1.0}, "below --vmax"),
+    ({"clim": (2.0, 1.0)}, "below --vmax"),
+    ({"clim": (0.0, math.inf)}, "--vmax must be a finite number"),
+    ({"clim": 3.0}, "a pair"),
 ])
 def test_bad_input_2d(cavity, kw, words):
     with pytest.raises(ConfigError, match=words):

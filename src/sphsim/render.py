@@ -13,6 +13,7 @@ for a missing or damaged result) with a one-line message.
 from __future__ import annotations
 
 import math
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -144,9 +145,10 @@ def _frame_indices(n: int, frames, every: int) -> list[int]:
     return out
 
 
-def _check_options(fmt, frames, every, fps, dpi) -> str:
-    if fmt is None:
-        fmt = "png" if frames is not None else "gif"
+def _check_options(fmt, out, frames, every, fps, dpi) -> str:
+    if fmt is None:   # from the output file's name, else GIF (PNG for a list of frames)
+        suffix = Path(out).suffix.lower().lstrip(".") if out is not None else ""
+        fmt = suffix if suffix in FORMATS else "png" if frames is not None else "gif"
     if fmt not in FORMATS:
         raise ConfigError(f"unknown format '{fmt}' (known: {', '.join(FORMATS)})")
     if frames is not None and fmt != "png":
@@ -162,22 +164,24 @@ def _check_options(fmt, frames, every, fps, dpi) -> str:
 
 def render(result_dir, *, field: str = "speed", out=None, fmt: str | None = None,
            every: int = 1, frames=None, fps: float = 15, slice: str | None = None,
-           projection: bool = False, vmin: float | None = None, vmax: float | None = None,
-           dpi: float | None = None, progress: bool = True, stream=None) -> Path:
+           projection: bool = False, clim: tuple = (None, None), dpi: float | None = None,
+           progress=True) -> Path:
     """Render the result in ``result_dir``; returns the path written.
 
     An animation of every ``every``-th frame (``fmt`` "gif", the default, or "mp4"), or with
     ``frames`` (indices, negative from the end, e.g. ``[0, n // 2, -1]``) or ``fmt="png"``
-    (then frames 0, n // 2, -1) a PNG with one panel per frame. ``field``: a name in
+    (then frames 0, n // 2, -1) a PNG with one panel per frame; ``fmt=None``: the format
+    of ``out``'s suffix (.gif, .mp4, .png), else GIF, or PNG when ``frames`` is given. ``field``: a name in
     :data:`sphsim.plotting.FIELDS` or an alias. ``slice`` ("z=0.5") or ``projection`` pick
     the plane of a 3D run (default: the slice through the middle of the fluid in z).
-    ``vmin`` / ``vmax`` fix the colour range (default: robust, over the run). ``out``
+    ``clim = (vmin, vmax)`` fixes either end of the colour range (default: robust, over the
+    run). ``out``
     defaults to ``DIR/render/<field>.<fmt>`` or ``DIR/render/<field>_frames.png``. ``dpi``
-    defaults to 100 (animations) or 150 (PNG). Progress goes to ``stream`` (stderr) unless
-    ``progress=False``.
+    defaults to 100 (animations) or 150 (PNG). ``progress``: True, a progress bar on stderr;
+    a text stream, on it; False, none.
     """
-    from .io import open_result
-    fmt = _check_options(fmt, frames, every, fps, dpi)
+    from .io import OutputError, open_result
+    fmt = _check_options(fmt, out, frames, every, fps, dpi)
     result = open_result(result_dir)
     if result.n_frames == 0:
         raise ConfigError(f"the result in {result.path} has no frames to render")
@@ -190,6 +194,7 @@ def render(result_dir, *, field: str = "speed", out=None, fmt: str | None = None
     view = pl.make_view(result.dim, dx, first, slice, projection)
     rho0 = _reference_density(result, first)
     values, extent = pl.scan(result, indices, fld, view, rho0)
+    vmin, vmax = _check_clim(clim)
     lo, hi, signed = pl.colour_range(values, fld.signed, vmin, vmax)
     kinds = max(int(first["kind"].max()) + 1, 2)
     mappable = pl.colour_map(fld, lo, hi, signed, kinds)
@@ -204,24 +209,45 @@ def render(result_dir, *, field: str = "speed", out=None, fmt: str | None = None
                        sizes=(dx, _wall_spacing(result)), label=label, ylabel=k == 0,
                        antialiased=fmt != "gif") for k, ax in enumerate(axes)]
     pl.colour_bar(fig, cax, mappable, fld, kinds)
-    bar = _Progress(len(indices), f"render {out.name}", stream or sys.stderr, progress)
+    bar = _Progress(len(indices), f"render {out.name}",
+                    sys.stderr if progress is True else progress, bool(progress))
     frame = (lambda k: first if k == 0 else result.frame(indices[k]))
-    if fmt == "png":
-        for k, panel in enumerate(panels):
-            panel.draw(frame(k), rho0)
-            bar.update(k + 1)
-        fig.savefig(out, dpi=fig.dpi)
-        return out
-    writer = _movie_writer(fmt, fps, mappable.cmap(np.linspace(0, 1, 160)))
-    with writer.saving(fig, str(out), fig.dpi):
-        for k in range(len(indices)):
-            panels[0].draw(frame(k), rho0)
-            writer.grab_frame()
-            bar.update(k + 1)
+    try:
+        if fmt == "png":
+            for k, panel in enumerate(panels):
+                panel.draw(frame(k), rho0)
+                bar.update(k + 1)
+            fig.savefig(out, dpi=fig.dpi, format="png")
+            return out
+        writer = _movie_writer(fmt, fps, mappable.cmap(np.linspace(0, 1, 160)))
+        with writer.saving(fig, str(out), fig.dpi):
+            for k in range(len(indices)):
+                panels[0].draw(frame(k), rho0)
+                writer.grab_frame()
+                bar.update(k + 1)
+    except (OSError, subprocess.CalledProcessError) as exc:   # disk full, ffmpeg failed
+        raise OutputError(f"cannot write {out}: {_one_line(exc)}") from None
     return out
 
 
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+def _check_clim(clim) -> tuple:
+    try:
+        vmin, vmax = clim
+    except (TypeError, ValueError):
+        raise ConfigError(f"clim must be a pair (vmin, vmax), got {clim!r}") from None
+    for name, v in (("--vmin", vmin), ("--vmax", vmax)):
+        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v)):
+            raise ConfigError(f"{name} must be a finite number, got {v!r}")
+    return vmin, vmax
+
+
 def _output_path(result_path: Path, out, field: str, fmt: str) -> Path:
+    from .io import OutputError
     if out is None:
         name = f"{field}_frames.png" if fmt == "png" else f"{field}.{fmt}"
         out = result_path / "render" / name
@@ -229,7 +255,7 @@ def _output_path(result_path: Path, out, field: str, fmt: str) -> Path:
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ConfigError(f"cannot create {out.parent}: {exc.strerror}") from None
+        raise OutputError(f"cannot write {out}: {_one_line(exc)}") from None
     return out
 
 
@@ -279,7 +305,7 @@ def run_from_args(args) -> int:
     """Run ``sphsim render`` with the parsed ``args``; prints the file written."""
     path = render(args.dir, field=args.field, out=args.out, fmt=args.fmt, every=args.every,
                   frames=_parse_frames(args.frames), fps=args.fps, slice=args.slice,
-                  projection=args.projection, vmin=args.vmin, vmax=args.vmax, dpi=args.dpi,
+                  projection=args.projection, clim=(args.vmin, args.vmax), dpi=args.dpi,
                   progress=not args.quiet)
     print(path)
     return 0
