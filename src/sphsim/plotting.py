@@ -142,6 +142,9 @@ class View:
 
 
 def make_view(dim: int, dx: float, first: dict, slice_, projection: bool) -> View:
+    """The view of a run of dimension ``dim`` from ``slice_`` ("z=0.5" or None) and
+    ``projection``; a 3D run with neither: the slice through the middle of the fluid of
+    frame ``first`` in z. ConfigError for a bad or empty slice."""
     if dim == 2:
         if slice_ is not None or projection:
             parse_slice("", 2)   # raises: they apply to 3D only
@@ -167,6 +170,7 @@ def make_view(dim: int, dx: float, first: dict, slice_, projection: bool) -> Vie
 # colour range and extent, from frames spread over the rendered ones
 
 def sample_frames(indices: list[int]) -> list[int]:
+    """At most :data:`SAMPLE_FRAMES` of ``indices``, evenly spread, the first and last kept."""
     if len(indices) <= SAMPLE_FRAMES:
         return list(indices)
     pick = np.linspace(0, len(indices) - 1, SAMPLE_FRAMES).round().astype(int)
@@ -181,9 +185,11 @@ def scan(result, indices, field, view, rho0) -> tuple[np.ndarray, tuple]:
         sel = view.select(fr["position"])
         xy = fr["position"][sel][:, view.axes]
         if len(xy):
-            lo, hi = np.minimum(lo, xy.min(0)), np.maximum(hi, xy.max(0))
+            lo, hi = np.fmin(lo, np.nanmin(xy, 0)), np.fmax(hi, np.nanmax(xy, 0))
         v = field.values(fr, rho0)[sel]
         values.append(v if field.name == "kind" else v[fr["kind"][sel] == 0])
+    if not np.all(np.isfinite(np.r_[lo, hi])):
+        raise ConfigError(f"no particle to draw ({view.describe() or 'no finite position'})")
     pad = view.dx
     return np.concatenate(values), (lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad)
 
