@@ -178,6 +178,12 @@ def _cmd_info(args) -> int:
     return 0
 
 
+def _cmd_render(args) -> int:
+    """An animation and a PNG of chosen frames of a result (:mod:`sphsim.render`)."""
+    from .render import run_from_args
+    return run_from_args(args)
+
+
 def _cmd_demo(args) -> int:
     """A small operator demonstration: gradients of a smooth field on a periodic lattice."""
     from . import operators as op
@@ -263,6 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="summarise a result directory")
     i.add_argument("dir")
     sub.add_parser("demo", help="a small operator demonstration").add_argument("--out")
+    from .render import add_parser as add_render_parser
+    add_render_parser(sub)
     return p
 
 
@@ -275,7 +283,8 @@ def main(argv=None) -> int:
             parser.print_help()
             return EXIT_USAGE
         cmd = {"cases": _cmd_cases, "run": _cmd_run, "info": _cmd_info, "demo": _cmd_demo,
-               "validate": _cmd_validate, "resume": _cmd_resume, "check": _cmd_check}
+               "validate": _cmd_validate, "resume": _cmd_resume, "check": _cmd_check,
+               "render": _cmd_render}
         return cmd[args.command](args)
     except (ConfigError, OutputError) as e:
         print(f"sphsim: error: {e}", file=sys.stderr)
