@@ -61,16 +61,15 @@ PEERS = [
     ("cavity_re100", "the same example, nx = 50, t = 10, scored as sphsim scores its own "
      "(mean of the 11 frames of its last second, J^γ over fluid + solid) {against the "
      "converged solution}", "0.0048 / 0.0028 (0.009) {0.0062 / 0.0062}", "85 s, 2 threads",
-     "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 50`, 2026-12-15"),
+     "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 50`"),
     ("cavity_re100_nx100", "the same, nx = 100", "0.0034 / 0.0032 (0.006) {0.0043 / 0.0029}",
-     "629 s, 2 threads", "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 100`, "
-     "2026-12-15"),
+     "629 s, 2 threads", "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 100`"),
     ("dam_break_adami", "PySPH 1.0b2 `dam_break_2d` as shipped, scheme `aha` (Adami walls), "
      "dx = a/33; front = largest x [connected front]", "0.127 (0.171) [0.105 (0.128)]",
-     "87 s, 1 thread", "`python benchmarks/vs_pysph_dam_break.py`, 2026-12-15"),
+     "87 s, 1 thread", "`python benchmarks/vs_pysph_dam_break.py`"),
     ("dam_break_lj", "the same, scheme `wcsph` (Monaghan's WCSPH, artificial viscosity "
      "α = 0.1, dynamic boundary particles)", "0.137 (0.165) [0.137 (0.165)]", "12 s, 1 thread",
-     "`python benchmarks/vs_pysph_dam_break.py`, 2026-12-15"),
+     "`python benchmarks/vs_pysph_dam_break.py`"),
 ]
 
 

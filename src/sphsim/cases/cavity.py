@@ -1,106 +1,31 @@
-"""cavity: the lid-driven cavity (the flagship; Violeau's case, equations.md §5).
+"""cavity: the lid-driven cavity, the flagship (the method's §5 example).
 
-Unit square of fluid, L = U = ρ0 = 1, ν = 1/Re, c0 = 10 U, Tait ξ = 1. Walls on all four
-sides; the top wall (y > 1, corners included) is the lid, moving at U in +x. The run stops at
-``t_end`` or when steady: the kinetic energy within ``steady_tol`` (relative) of its present
-value at every check (every window/10) of the last ``steady_window`` of simulated time.
+Unit square of fluid, L = U = ρ0 = 1, ν = 1/Re, c0 = 10 U (auto), Tait ξ = 1. Walls on all
+four sides; the top wall (y > 1, its corner blocks included) is the lid, a solid sliding
+along itself at U in +x (:mod:`sphsim.motion`, ``displace=False``): the wall velocity then
+depends on y only, is divergence-free, and puts no mass source into the density rate at the
+top corners. The run stops at ``t_end`` or when steady (:class:`SteadyKE`).
 
-Reference: Ghia, Ghia & Shin (1982), u(y) on x = 0.5 and v(x) on y = 0.5, Re = 100, 400,
-1000 (``sphsim/data/ghia1982_*.csv``).
+The scheme (each choice measured; the figures are in ``docs/cavity_validation.md``):
+Adami walls (extrapolated wall pressure, ghost velocity); particle shifting as a transport
+velocity with A = 1 (:mod:`sphsim.shifting`: the shift's diffusivity A h |u|max is that of
+advection at the kernel scale) and the density following the shifted motion; the
+transport-velocity stress of Adami, Hu & Adams (2013); the central 2(d+2) viscous force of
+§5 with its isotropic lattice factor; no density diffusion.
+
+References: the converged incompressible solution (:func:`converged`: second-order finite
+differences, Richardson-extrapolated, ``validation/reference/cavity_fd.py``), and Ghia, Ghia
+& Shin (1982) as the literature column (:func:`ghia`; their table is itself 0.0025 / 0.0051 U
+RMS from the converged solution at Re = 100, and at Re = 400 their v at x = 0.9063 is a
+misprint).
 
 The measurement (:func:`write_validation`): u on x = 0.5 and v on y = 0.5 by J^γ (Shepard)
-interpolation over the fluid and wall particles, the walls at their own velocity (0, or U on
-the lid — the boundary condition), at Ghia's points, for every frame in the last
-``average_window`` (1 s) of simulated time, averaged with equal weights; RMS and max error in
-units of U over Ghia's interior points (the wall points are boundary conditions). This is
-the estimator of PySPH's own cavity post-processing (``pysph/examples/cavity.py``: Shepard
-``Interpolator`` over the fluid and solid arrays, the solid carrying the lid's U), with
-which issue 4's peer figures were measured. Why the walls are in: J^γ over the fluid alone
-is one-sided within a support of a wall and reads low where u climbs to the lid's U —
-applied to Ghia's own profile (a natural cubic spline through Ghia's points, sampled on the
-initial lattice) it errs by RMS 0.0037 (u) / 0.0011 (v) at nx = 50, against 0.0017 / 0.0011
-with the walls (both 0.0004 / 0.0003 at nx = 100), so at nx = 50 the fluid-only figure
-measures the estimator as much as the flow. The fluid-only figure is printed beside it (and
-was the primary one until 2026-12-15; the runs quoted below give it unless they say
-otherwise). Frames every ``output_interval`` = 0.1 s (11 in the window; was 0.5 s, 3 frames):
-single frames scatter by ±0.005 about their mean (nx = 50, Re = 100, t = 6.5…10: RMS u
-0.004–0.019 frame by frame), and the 0.1 s spacing is half the period 2L/c0 of the box's
-slowest acoustic mode, so its wobble averages out over the window.
-
-A second reference (:func:`converged`): the converged solution of the same incompressible
-problem at Ghia's points, by second-order finite differences on grids up to 256² (512² at
-Re = 400), Richardson-extrapolated (``validation/reference/cavity_fd.py``; ``docs/cavity_validation.md``).
-Ghia's table is itself 0.0025 / 0.0051 U (u / v RMS) from it at Re = 100, and 0.0014 /
-0.0393 at Re = 400 (its x = 0.9063 v point −0.238 against −0.390): the exact solution would
-miss issue 4's Re = 100 nx = 100 v and Re = 400 targets against Ghia. Both errors are printed.
-
-The scheme (defaults chosen by measurement against Ghia; the figures in this list were taken
-with the earlier 3-frame mean at t_end − 1, − ½, t_end):
-
-- walls ``adami`` (Adami, Hu & Adams 2012: extrapolated wall pressure, ghost velocity);
-  the lid includes the corner blocks (x < 0, x > 1): the wall velocity then depends on y
-  only, is divergence-free, and puts no mass source into the density rate at the top corners
-  (a lid on 0 ≤ x ≤ 1 only blows up at nx = 50);
-- particle shifting as a transport velocity (:mod:`sphsim.shifting`), ``shifting`` A = 1: the
-  density follows the shifted motion (without that, the continuity density drifts away from
-  the particle arrangement, +3 % by t = 10 at nx = 30, and the error stalls at 0.02–0.03);
-  A = 1 makes the shift's diffusivity A h |u|max that of advection at the kernel scale (a
-  cell Péclet number of one). Measured at nx = 50, Re = 100, error of the t = 8…10 mean:
-  A = 0: 0.0082 (u) / 0.0056 (v); 0.25: 0.0064 / 0.0033; 0.5: 0.0056 / 0.0024;
-  1: 0.0058 / 0.0028; 2: 0.0077 / 0.0042 — a stronger shift diffuses momentum, a weaker
-  one leaves the particle noise;
-- ``transport_stress`` on: Adami, Hu & Adams's (2013) (1/ρ)∇·(ρ u ⊗ δu) in the momentum
-  equation (nx = 50, A = 2: 0.0047 / 0.0038 with it, 0.0067 / 0.0049 without);
-- ``viscous`` ``central``: the 2(d+2) force of §5. The Morris form (exact for a shear on
-  any arrangement) measured worse here at both Re (nx = 50, A = 2: Re = 100 0.0080 /
-  0.0027 against 0.0077 / 0.0042, Re = 1000 0.062 / 0.060 against 0.055 / 0.055). With
-  A = 1 (fluid + wall estimator, 2026-12-15) it is the one setting that meets Re = 100,
-  nx = 100 on both components (0.0026 / 0.0023 against 0.0015 / 0.0044), but it loses at
-  Re = 400 (0.0100 u) and Re = 1000 (nx = 50: 0.057 / 0.059; nx = 100: 0.020 / 0.021);
-- ``density_diffusion`` off (``none``); ``molteni`` measured, not adopted: Molteni &
-  Colagrossi's (2009) δ-SPH term δ h c0 ∇²ρ in the density rate, with their δ = 0.1 (not
-  tuned here), damps the density (acoustic) noise a weakly compressible run carries at c0 =
-  10 U. Measured (1 s mean of 11 frames, RMS u / v, Re = 100 at t = 10): nx = 25 0.0352 /
-  0.0132 without, 0.0351 / 0.0086 with; nx = 50 0.0068 / 0.0039 without, 0.0042 / 0.0038
-  with (3 s mean: 0.0063 / 0.0032 against 0.0047 / 0.0038); nx = 100 0.0022 / 0.0052
-  without, 0.0019 / 0.0074 with (both drift in v after t = 8.5: 1 s means at t = 8 were
-  0.0040 and 0.0043); Re = 1000, t = 30: nx = 50 0.053 / 0.054 (max 0.105) without, 0.036 /
-  0.052 (max 0.074) with; nx = 100 0.0223 / 0.0162 (max 0.043) without, 0.0170 / 0.0215 (max
-  0.029) with. Better at nx ≤ 50, mixed at nx = 100 (u better, v worse at both Re): not the
-  default until an nx = 100 pass says so.
-
-Measured for issue 4 (``docs/cavity_validation.md`` has every run, its time and command).
-``make validate`` of 2026-12-15, evening (fluid + wall estimator, particles re-sorted every
-500 steps, 512-bit sweeps): Re = 100 nx = 50 0.0037 / 0.0039, nx = 100 0.0026 / 0.0041 —
-five round-off realisations (re-sort periods 0, 125, 250, 500, 1000) give u 0.0019 ±
-0.0004, v 0.0046 ± 0.0004 (0.0039 with half the step, 0.0026 at c0 = 20 U; against the
-converged solution the default's v is 0.0018 and c0 = 20 U's 0.0035: the "v bias" against
-Ghia is Ghia's, see :func:`converged`); Re = 400 nx = 100 t = 30 0.0065 / 0.0350 (about
-0.0077 without x = 0.9063); Re = 1000 nx = 50 t = 30 0.0478 / 0.0523, t = 40 0.0482 /
-0.0506 — at t = 40 five realisations (256-bit sweeps) gave u 0.044 ± 0.003, v 0.050 ±
-0.002; nx = 100 t = 40 0.0162 / 0.0142 (the afternoon, 256-bit sweeps: 0.0026 / 0.0034,
-0.0015 / 0.0045, 0.0071 / 0.0350, 0.0488 / 0.0543, 0.0384 / 0.0526, 0.0181 / 0.0130).
-Earlier, with the fluid-only estimator:
-Re = 100, nx = 50, three runs: u 0.0051 (3-frame mean), 0.0063 and 0.0068 (11-frame means),
-v 0.0047, 0.0044, 0.0039 — u at or above the issue's 0.006, its worst points under the lid,
-where the fluid-only J^γ is one-sided: applied to Ghia's own profile (a natural cubic spline
-through Ghia's points sampled on the initial lattice) it errs by 0.0037 (u) and 0.0011 (v) at
-nx = 50, 0.0004 and 0.0003 at nx = 100; with the wall particles included at their velocity
-(PySPH's estimator) by 0.0017 and 0.0011 at nx = 50. Re = 100, nx = 100, t = 10: 0.0022 /
-0.0052. Re = 400, nx = 100: t = 20 is not steady (u 0.0104, falling 0.002 a second); at t = 30
-0.0063 (u) and 0.0351 (v), the v figure all but one point: Ghia's x = 0.9063 value at
-Re = 400 (−0.23827) breaks the smooth profile of its neighbours (−0.44993 at 0.8594, −0.22847
-at 0.9453; a natural spline through Ghia's other 16 points gives −0.376 there, and
-reproduces Ghia's value at that x to 0.0003 at Re = 100, 0.013 at Re = 1000); the run gives
-−0.371 there, and 0.0077 over the other 14 points; a profile exact at Ghia's other points
-and smooth at x = 0.9063 would still have 0.036 over all 15. Re = 1000 is
-not steady at t = 30 either (nx = 100: 0.0223 / 0.0162 at t = 30, 0.0151 / 0.0160 at t = 40,
-flat from t = 35): Re = 1000 needs ``--t-end 40`` at nx = 100; at nx = 50, t = 30: 0.053 /
-0.054 (max 0.105). The steady criterion stopped nothing in these runs once it checked the
-whole window (see :class:`SteadyKE`). ``wall = lj`` (Re = 100, nx = 50): the density next to
-the lid's downstream corner passes +10 % at t = 0.54 and the run stops (``--on-blowup
-stop``); with ``--on-blowup warn`` it runs to t = 10 (density deviation 5–12 % throughout)
-at 0.0272 (u) / 0.0087 (v), max 0.061.
+interpolation, at the reference's points, for every frame of the last ``average_window``
+(1 s) of simulated time, averaged with equal weights; RMS and max error in units of U over
+the interior points. Over the fluid and walls (the walls at their own velocity, as PySPH's
+post-processing does) and over the fluid alone: near the lid the fluid-only J^γ is
+one-sided. Frames every 0.1 s: half the period 2L/c0 of the box's slowest acoustic mode, so
+its wobble averages out over the window.
 """
 from __future__ import annotations
 

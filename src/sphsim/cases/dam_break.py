@@ -1,76 +1,36 @@
 """dam_break: the collapse of a water column, against Martin & Moyce (1952).
 
 A column of width a and height 2a (Martin & Moyce's n² = 2) at rest against the left wall of
-a tank ``tank_width`` × a wide (default 6a: the surge front reaches Z ≈ 5.9a at T ≈ 4.4)
-and 3a high, under gravity g; free surface (Tait ξ = 7, C = −1: p = 0 at the surface),
-c0 = 10 √(2 g a) by default (about five times the largest speed √(2 g · 2a) of a fall
-through the column height: Mach ≈ 0.2, density variations ≈ 4 %).
-Walls: the seed's Lennard-Jones walls (``wall=lj``) or Adami's (``wall=adami``, the
-default). The column starts at rest with the hydrostatic density.
-
-Reference: the surge-front position Z/a against T = t √(2g/a), Martin & Moyce (1952),
-a = 2.25 in (``sphsim/data/dambreak_martin_moyce1952_n2eq2_a2.25in.csv``).
+a tank ``tank_width`` × a wide (default 6a: the front reaches Z ≈ 5.9a at T ≈ 4.4) and 3a
+high, under gravity g; free surface (Tait ξ = 7, C = −1: p = 0 at the surface). Defaults
+from Martin & Moyce's scales (auto): c0 = 10 √(2 g a) (about five times the largest speed
+√(2 g · 2a) of a fall through the column: Mach ≈ 0.2), t_end at T = t √(2g/a) = 4.6, ten
+frames per unit of T. The column starts at rest with the hydrostatic density. Walls: Adami's
+(default) or the seed's Lennard-Jones walls (``wall=lj``).
 
 The front is the largest x of the fluid connected to the column: particles are linked when
-closer than 1.5 dx (a particle spacing and a half, so that a particle leaving the surface
-by more than half a spacing is a droplet), and the component holding the particle nearest
-the left-bottom corner is the body of water.
+closer than 1.5 dx (so that a particle leaving the surface by more than half a spacing is a
+droplet), and the component holding the particle nearest the left-bottom corner is the body
+of water.
 
-Density diffusion: ``density_diffusion`` (default ``fourtakas``) and ``delta`` (0.1), the
-δ-SPH term of :class:`~sphsim.model.WCSPH` — Molteni & Colagrossi (2009), δ h c0 ∇²ρ, or
-Fourtakas et al. (2019), the same with the hydrostatic density difference removed so that
-the column at rest is not diffused out of equilibrium. Measured at nx = 40, adami walls,
-as the kernel-scale pressure noise RMS(p − J^γ{p}) / (ρ0 g 2a) at T ≈ 1, 2, 3: none 0.30,
-0.45, 0.55; molteni 0.031, 0.045, 0.045; fourtakas 0.031, 0.030, 0.021 — hence the default.
-With LJ walls and no diffusion the run blows up (NaN at T ≈ 1.6, nx = 40).
+References (:func:`validate`): Martin & Moyce's Table 2 on their own clock — they could not
+record the time origin and normalised every run to T = 1.19 at Z = 1.44 (their §4), so the
+run's time is shifted the same way (:func:`on_their_clock`) and scored over the rows
+1.43 ≤ T ≤ 3.33; the shift is reported and must converge with resolution. The raw clock
+(their digitised figure, T ≤ 3) and the residual column height (Table 6) are reported
+beside it.
 
-Adami walls carry the Lennard-Jones repulsion as a backstop (``wall_backstop``, default on;
-D = 5 g · 2a, Monaghan's 1994 value for a free surface of depth 2a, r0 = the wall spacing
-dx): the extrapolated wall pressure holds the fluid off the wall only where the fluid's own
-pressure does, and at the free-surface contact line — the surge's tip sliding along a wall,
-the column's edge against the 3D tank's z walls — that pressure is about zero. Measured:
-3D, nx = 16, z walls, t = 0.2: without it 2 of 4,096 fluid particles end beyond the first
-wall layer (the run's leak check fires at t = 0.193), with it none, and the front's RMS
-error moves from 12.9 % to 12.3 %; 2D, nx = 40: no particle beyond the first layer either
-way, the front 15.2 % → 13.7 % (``make validate``). The backstop acts only on a fluid particle closer to a wall
-particle than the wall spacing, closer than the fluid starts.
+Density diffusion: ``density_diffusion`` (default ``fourtakas``, Fourtakas et al. 2019: the
+δ-SPH term with the hydrostatic density difference removed, so the column at rest is not
+diffused out of equilibrium) and ``delta`` (0.1); it lowers the kernel-scale pressure noise
+ten- to twentyfold, and without it the LJ-wall run blows up.
 
-Accuracy of the front (Martin & Moyce a = 2.25 in, its 4 points with T ≤ 3; RMS / max
-relative error, the simulation ahead at every point; measured on this code, one thread,
-before the Adami walls had the backstop below):
-
-    walls  δ-SPH      nx = 20        nx = 40        nx = 80
-    adami  none       11.1 / 13.9 %  14.2 / 18.0 %
-    adami  fourtakas  13.0 / 14.8 %  15.2 / 18.1 %  16.2 / 20.1 %
-    adami  molteni                   15.3 / 18.1 %
-    lj     none                      blows up
-    lj     fourtakas   7.1 / 10.5 %  11.2 / 14.9 %  12.0 / 14.3 %
-    lj     molteni                   10.8 / 13.6 %
-
-The error grows with resolution: the coarse runs are closer to the experiment through their
-numerical dissipation (the LJ walls, whose pressure is not felt by the fluid and whose
-particles at half spacing make a rough floor, more so), and the converging solution stays
-about 16 % ahead. It is not the sound speed (c0 doubled: 14.9 / 17.3 % at nx = 40) nor the
-definition of the front (links of 1.2 or 2 dx, the one-particle film excluded, or the
-fluid's edge x + dx/2 instead of the particle centre all move it by at most 1.5 %). The
-front's speed after T ≈ 1.2 is close to the experiment's (dZ/dT over T = 1.2 … 2.0: 1.12
-at nx = 80 against 1.05; over 2.0 … 2.55: 1.33 against 1.28): the offset is built up before
-T ≈ 1.2, in the start, where Martin & Moyce's gate removal and the uncertainty in their time
-origin act and which an instantaneous collapse does not model. A time shift of ΔT ≈ 0.25
-… 0.29 (the simulation delayed) would bring the RMS error to 1.2 … 1.6 %; no shift is
-applied, as there is no measured value behind it. Their a = 1.125 in column (same n² = 2)
-differs from the a = 2.25 in one by 1–4 % at equal T: the experiment's own scale
-effects are close to the issue's 5 % target. Meeting the target honestly would need a model
-of the gate (its opening time and motion, not in the reference) or a reference whose start
-is instantaneous.
-
-The peer code misses it by as much. PySPH 1.0b2's own example (``dam_break_2d`` as shipped:
-a = 1 m, dx = a/33, to T = 3.1), measured against the same four points by
-:func:`front_error` (``python benchmarks/vs_pysph_dam_break.py``, 2026-12-15): its WCSPH
-scheme (artificial viscosity α = 0.1) 13.7 % RMS (16.5 % max), its Adami–Hu–Adams scheme
-12.7 % (17.1 %) with its own front (the largest x of any fluid particle), 10.5 % (12.8 %)
-with this module's connected front — against sphsim's 13.7 % (Adami walls) and 10.9 % (LJ
-walls) at nx = 40 (``make validate``).
+Adami walls carry a Lennard-Jones backstop (``wall_backstop``, default on; D = 5 g · 2a,
+Monaghan's 1994 value for a free surface of depth 2a, r0 = the wall spacing): the
+extrapolated wall pressure holds the fluid off a wall only where the fluid's own pressure
+does, and at the free-surface contact line — the surge's tip, the column's edge against a 3D
+tank's z walls — that pressure is about zero. It acts only on a fluid particle closer to a
+wall particle than the wall spacing, closer than the fluid starts.
 """
 from __future__ import annotations
 
@@ -215,6 +175,71 @@ def _scales(cfg: dict, derived: dict) -> tuple[float, float, float]:
     return c0, t_end, out
 
 
+def _table(name: str, cols: tuple[str, str]):
+    text = resources.files("sphsim.data").joinpath(name).read_text()
+    rows = list(csv.DictReader(l for l in text.splitlines() if not l.startswith("#")))
+    return tuple(np.array([float(r[c]) for r in rows]) for c in cols)
+
+
+def martin_moyce_table2():
+    """(T, Z/a) of Martin & Moyce's Table 2 (n² = 2, a = 2.25 in), on their clock: every
+    run normalised so that T = 1.19 at Z = 1.44 (their §4: the time origin was not
+    recorded)."""
+    return _table("dambreak_martin_moyce1952_table2_front_n2eq2.csv", ("T", "Z_over_a"))
+
+
+def martin_moyce_table6():
+    """(τ, H/(n² a)) of Martin & Moyce's Table 6: the residual column height against
+    τ = t √(g/a), on the raw clock."""
+    return _table("dambreak_martin_moyce1952_table6_height_n2eq2.csv", ("tau", "H_over_n2a"))
+
+
+# Martin & Moyce's normalisation point (their §4) and the rows of Table 2 scored after it
+T_NORM, Z_NORM = 1.19, 1.44
+T_SCORED = (1.43, 3.33)
+
+
+def on_their_clock(T: np.ndarray, Z: np.ndarray) -> dict:
+    """The front on Martin & Moyce's clock: the run's time shifted so that its front
+    reaches Z = 1.44 at T = 1.19 (their normalisation), then against Table 2's rows with
+    1.43 ≤ T ≤ 3.33. Returns ``shift`` (added to the run's T), ``rms_rel``, ``max_rel`` and
+    ``n_points`` (NaN where the run never reaches Z = 1.44 or the rows)."""
+    T, Z = np.asarray(T, dtype=float), np.asarray(Z, dtype=float)
+    nan = {"shift": math.nan, "rms_rel": math.nan, "max_rel": math.nan, "n_points": 0}
+    reach = np.nonzero(Z >= Z_NORM)[0]
+    if reach.size == 0 or reach[0] == 0:
+        return nan
+    i = int(reach[0])
+    t_cross = T[i - 1] + (Z_NORM - Z[i - 1]) * (T[i] - T[i - 1]) / (Z[i] - Z[i - 1])
+    shift = T_NORM - t_cross
+    Tr, Zr = martin_moyce_table2()
+    sel = (Tr >= T_SCORED[0]) & (Tr <= T_SCORED[1]) & (Tr <= T.max() + shift)
+    if not sel.any():
+        return {**nan, "shift": float(shift)}
+    rel = (np.interp(Tr[sel], T + shift, Z) - Zr[sel]) / Zr[sel]
+    return {"shift": float(shift), "rms_rel": float(np.sqrt(np.mean(rel ** 2))),
+            "max_rel": float(np.abs(rel).max()), "n_points": int(sel.sum())}
+
+
+def column_height_error(tau: np.ndarray, H: np.ndarray) -> dict:
+    """The residual column height H/(n² a)(τ) against Table 6 on the raw clock: RMS and
+    max relative error over the rows within the run."""
+    tr, hr = martin_moyce_table6()
+    sel = tr <= np.max(tau)
+    if not sel.any():
+        return {"rms_rel": math.nan, "max_rel": math.nan, "n_points": 0}
+    rel = (np.interp(tr[sel], tau, H) - hr[sel]) / hr[sel]
+    return {"rms_rel": float(np.sqrt(np.mean(rel ** 2))), "max_rel": float(np.abs(rel).max()),
+            "n_points": int(sel.sum())}
+
+
+def column_height(x: np.ndarray, dx: float) -> float:
+    """Height of the water at the left wall: the top of the highest fluid particle within
+    one spacing of it (its centre + dx/2)."""
+    near = x[:, 0] < x[:, 0].min() + dx
+    return float(x[near, 1].max() + 0.5 * dx) if near.any() else math.nan
+
+
 def front_error(T: np.ndarray, Z: np.ndarray, *, T_max: float = 3.0) -> dict:
     """The front Z/a(T) (increasing T) against Martin & Moyce's points with T ≤ ``T_max``
     (and within the run): Z linearly interpolated to each point's T, relative error
@@ -241,26 +266,35 @@ def write_validation(out_dir, *, stream=None, T_max: float = 3.0) -> dict:
     cfg = res.attrs["config"]
     a, g = float(cfg["a"]), float(cfg["g"])
     dx = float(res.attrs["dx"])
-    T, Z = [], []
+    T, Z, H = [], [], []
     for i in range(res.n_frames):
         f = res.frame(i)
         fl = f["kind"] == Kind.FLUID
         T.append(f["time"] * math.sqrt(2 * g / a))
         Z.append(front(f["position"][fl], dx) / a)
-    T, Z = np.array(T), np.array(Z)
+        H.append(column_height(f["position"][fl], dx) / (2 * a))
+    T, Z, H = np.array(T), np.array(Z), np.array(H)
     Tr, Zr = martin_moyce()
     out_stats = front_error(T, Z, T_max=T_max)
+    out_stats["their_clock"] = on_their_clock(T, Z)
+    out_stats["height"] = column_height_error(T / math.sqrt(2.0), H)   # τ = t √(g/a)
     with open(out / "front.csv", "w") as fcsv:
         fcsv.write("# dam break surge front, Z = largest x of the connected fluid; "
-                   "T = t sqrt(2g/a)\nT,Z_over_a\n")
-        for t_, z_ in zip(T, Z):
-            fcsv.write(f"{t_:.5f},{z_:.5f}\n")
+                   "T = t sqrt(2g/a); H = water height at the left wall / (2a)\n"
+                   "T,Z_over_a,H_over_n2a\n")
+        for t_, z_, h_ in zip(T, Z, H):
+            fcsv.write(f"{t_:.5f},{z_:.5f},{h_:.5f}\n")
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6, 4.5))
     ax.plot(T, Z, "-", label=f"sphsim ({cfg.get('wall')} walls, nx = {cfg.get('nx')})")
     ax.plot(Tr, Zr, "o", mfc="none", label="Martin & Moyce (1952), a = 2.25 in")
+    tc = out_stats["their_clock"]
+    if math.isfinite(tc["shift"]):
+        T2, Z2 = martin_moyce_table2()
+        ax.plot(T + tc["shift"], Z, "--", label=f"sphsim on their clock (T + {tc['shift']:.3f})")
+        ax.plot(T2, Z2, "ks", mfc="none", ms=5, label="Martin & Moyce Table 2 (normalised)")
     ax.set(xlabel="T = t √(2g/a)", ylabel="Z / a", title="dam break: surge front",
            xlim=(0, max(T.max(), 1)), ylim=(1, None))
     ax.legend()
@@ -274,8 +308,13 @@ def write_validation(out_dir, *, stream=None, T_max: float = 3.0) -> dict:
               f"(T = {Tr.min():.3g}): no error to report (run to t_end ≥ "
               f"{T_max / math.sqrt(2 * g / a):.3g} s for T ≤ {T_max:g})", file=stream)
         return out_stats
-    print(f"{head} for T ≤ {T_max:g} ({out_stats['n_points']} points): RMS relative error "
-          f"{out_stats['rms_rel']:.2%}, max {out_stats['max_rel']:.2%}", file=stream)
+    tc = out_stats["their_clock"]
+    print(f"{head}: on their clock (front at Z = {Z_NORM} at T = {T_NORM}, shift "
+          f"{tc['shift']:+.3f}), Table 2 for {T_SCORED[0]} ≤ T ≤ {T_SCORED[1]} "
+          f"({tc['n_points']} rows): RMS {tc['rms_rel']:.2%}, max {tc['max_rel']:.2%}; "
+          f"raw clock for T ≤ {T_max:g} ({out_stats['n_points']} points): RMS "
+          f"{out_stats['rms_rel']:.2%}, max {out_stats['max_rel']:.2%}; column height vs "
+          f"Table 6 (raw clock): RMS {out_stats['height']['rms_rel']:.2%}", file=stream)
     return out_stats
 
 
@@ -289,18 +328,52 @@ def validate(result_dir, *, stream=None) -> list[dict]:
     res = open_result(result_dir)
     cfg = res.attrs["config"]
     where = " (3D)" if res.attrs["dim"] == 3 else ""
-    return [{"validation": f"dam break{where}, {cfg['wall']} walls, vs Martin & Moyce (1952)",
-             "metric": "surge front Z/a, RMS (max) relative error for T ≤ 3",
-             "value": f"{st['rms_rel']:.3f} ({st['max_rel']:.3f})", "target": "≤ 0.05",
-             "pass": bool(st["rms_rel"] <= 0.05),
-             "resolution": f"nx = {cfg['nx']} across a, δ-SPH {cfg['density_diffusion']}"
-                           + (f", depth {cfg['depth']:g} a, z sides {cfg['z_sides']}"
-                              if where else ""),
+    tc, hh = st["their_clock"], st["height"]
+    resolution = (f"nx = {cfg['nx']} across a, δ-SPH {cfg['density_diffusion']}"
+                  + (f", depth {cfg['depth']:g} a, z sides {cfg['z_sides']}" if where else ""))
+    rows = [{"validation": f"dam break{where}, {cfg['wall']} walls, vs Martin & Moyce (1952) "
+                           "on their clock",
+             "metric": f"front Z/a vs Table 2, {T_SCORED[0]} ≤ T ≤ {T_SCORED[1]}, the run "
+                       f"shifted to Z = {Z_NORM} at T = {T_NORM}: RMS (max) relative error "
+                       "[shift; raw clock T ≤ 3: RMS (max); column height vs Table 6]",
+             "value": f"{tc['rms_rel']:.3f} ({tc['max_rel']:.3f}) [shift {tc['shift']:+.3f}; "
+                      f"{st['rms_rel']:.3f} ({st['max_rel']:.3f}); {hh['rms_rel']:.3f}]",
+             "target": "≤ 0.03 (max ≤ 0.05)",
+             "pass": bool(tc["rms_rel"] <= 0.03 and tc["max_rel"] <= 0.05),
+             "resolution": resolution,
              "figure": str(Path(Path(result_dir).name) / "dam_break_front.png")}]
+    rows += _shift_convergence(Path(result_dir), cfg, tc["shift"])
+    return rows
+
+
+def _shift_convergence(result_dir, cfg, shift) -> list[dict]:
+    """The shift's change from the next coarser validation run of the same walls (a
+    sibling result directory), where there is one: it must converge."""
+    from ..io import open_result
+    coarser = None
+    for name, over in VALIDATIONS.items():
+        sib = result_dir.parent / name
+        if (over.get("wall") == cfg["wall"] and over.get("nx", 0) < cfg["nx"]
+                and over.get("density_diffusion", "fourtakas") == cfg["density_diffusion"]
+                and (sib / "front.csv").exists() and sib != result_dir):
+            if coarser is None or over["nx"] > coarser[1]:
+                coarser = (sib, over["nx"])
+    if coarser is None:
+        return []
+    d = np.loadtxt(coarser[0] / "front.csv", delimiter=",", comments="#", skiprows=2)
+    other = on_their_clock(d[:, 0], d[:, 1])["shift"]
+    change = abs(shift - other)
+    return [{"validation": f"dam break, {cfg['wall']} walls: the clock shift converges",
+             "metric": "|shift(nx) − shift(coarser nx)|",
+             "value": f"{change:.3f} ({other:+.3f} at nx = {coarser[1]}, {shift:+.3f} at "
+                      f"nx = {cfg['nx']})",
+             "target": "≤ 0.03", "pass": bool(change <= 0.03),
+             "resolution": f"nx = {coarser[1]} → {cfg['nx']}"}]
 
 
 VALIDATIONS = {
     "dam_break_adami": {"nx": 40, "wall": "adami", "t_end": 0.2},
+    "dam_break_adami_nx80": {"nx": 80, "wall": "adami", "t_end": 0.2},
     "dam_break_lj": {"nx": 40, "wall": "lj", "t_end": 0.2},
     "dam_break_adami_no_diffusion": {"nx": 40, "wall": "adami", "t_end": 0.2,
                                      "density_diffusion": "none"},
