@@ -104,7 +104,7 @@ def test_png_strip_of_chosen_frames(cavity):
 def test_fields_and_progress(cavity, tmp_path, capsys):
     stream = io.StringIO()
     for name in ("u_x", "v", "density", "density_deviation", "kind"):
-        render(cavity, field=name, frames=[-1], out=tmp_path / f"{name}.png",
+        render(cavity, field=name, frames=[-1], out=tmp_path / f"{name}.png", dpi=60,
                progress=stream)
     assert (tmp_path / "v.png").is_file()
     text = stream.getvalue()
@@ -118,7 +118,8 @@ def test_fields_and_progress(cavity, tmp_path, capsys):
 
 def test_kind_colours_every_particle(cavity, tmp_path):
     img = np.asarray(Image.open(render(cavity, field="kind", frames=[0],
-                                       out=tmp_path / "k.png", progress=False)).convert("RGB"))
+                                       out=tmp_path / "k.png", dpi=100,
+                                       progress=False)).convert("RGB"))
     fluid = tuple(int(pl.KIND_COLOURS[0][k:k + 2], 16) for k in (1, 3, 5))
     assert near(img, fluid, 4).sum() > 5000
     assert near(img, WALL, 4).sum() > 5000
