@@ -77,7 +77,7 @@ def test_dam_break_pipeline(tmp_path):
                  "--quiet"]) == 0
     stats = dam_break.write_validation(out)
     assert (out / "front.csv").exists() and (out / "dam_break_front.png").exists()
-    T, Z = np.loadtxt(out / "front.csv", delimiter=",", skiprows=2, unpack=True)
+    T, Z, H = np.loadtxt(out / "front.csv", delimiter=",", skiprows=2, unpack=True)
     assert Z[0] < 1.05 and np.all(np.diff(Z) > -0.05)  # the surge moves out, not back
     assert Z[-1] > 1.3  # by T ≈ 2 the front has left the column's foot
     assert stats["n_points"] >= 1 and np.isfinite(stats["rms_rel"])
@@ -86,11 +86,9 @@ def test_dam_break_pipeline(tmp_path):
 def _run(case, **over):
     """Build ``case`` with ``over`` and step it to its t_end with the runner's integrator
     (shifting included where the case has it); returns (module, cfg, setup, state)."""
-    from sphsim.shifting import Shifting
     mod, cfg = configure(case, overrides=over)
     s = mod.build(cfg)
-    integ = StormerVerlet(s.model, Shifting(A=cfg["shifting"]) if cfg.get("shifting") else None)
-    sim = Simulation(s.model, s.state, dt=s.dt, t_end=s.t_end, integrator=integ)
+    sim = s.simulation()
     sim.run()
     sim.integrator.sync(s.state)
     return mod, cfg, s, s.state

@@ -171,7 +171,7 @@ def test_taylor_green_decay_rate(nx):
     (≡ 2 mod 4) puts lattice rows on the flow's stagnation lines, where an exact lattice
     decays 28 % too fast (see :mod:`sphsim.cases.taylor_green`, ``jitter``)."""
     mod, cfg, setup, sim = _run_case("taylor_green", nx=nx)
-    from sphsim.runner import StormerVerlet as SV
+    from sphsim.integrators import StormerVerlet as SV
     from sphsim.shifting import Shifting
     st = setup.state
     integ = SV(setup.model, Shifting(A=cfg["shifting"]))

@@ -185,6 +185,12 @@ class ModuleCase(Case):
     def has_reference(self) -> bool:
         return hasattr(self.module, "validate")
 
+    def __getattr__(self, name):
+        # the module's own functions (its exact solution, its helpers) through the case
+        if name == "module":
+            raise AttributeError(name)
+        return getattr(self.module, name)
+
     def __repr__(self):
         return f"<case {self.name} ({self.module.__name__})>"
 

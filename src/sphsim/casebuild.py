@@ -131,7 +131,8 @@ def _solid_particles(shape, dxw, thickness, walls, r, key):
     """The solid's wall particles, less those another solid already has."""
     from .geometry import solid_particles
     xw, nw, dw = solid_particles(shape, dxw, thickness=thickness,
-                                 origin=np.zeros(shape.dim))
+                                 origin=np.zeros(shape.dim),
+                                 fluid=getattr(shape, "wetted", None))
     if walls and len(xw):
         prev = np.concatenate([w[0] for w in walls])
         keys = {tuple(k) for k in np.round(prev / dxw * 2).astype(np.int64)}

@@ -365,7 +365,11 @@ def _tank(g, lo, hi, open_sides, thickness, key, r):
             inner_lo[ax] = lo[ax] - 2 * thickness - 1.0
         else:
             inner_hi[ax] = hi[ax] + 2 * thickness + 1.0
-    return g.Box(lo - thickness, hi + thickness) - g.Box(inner_lo, inner_hi)
+    tank = g.Box(lo - thickness, hi + thickness) - g.Box(inner_lo, inner_hi)
+    # the walls mirror across the wetted surface (normals and depths from the inner box),
+    # not across the tank's dry outside
+    tank.wetted = g.Box(inner_lo, inner_hi)
+    return tank
 
 
 # -- the case -----------------------------------------------------------------------------------
