@@ -310,3 +310,55 @@ def test_example_case_file_runs_at_ci_size(tmp_path, name):
     from sphsim.case import find
     rows = find(str(ROOT / "examples" / name)).validate(tmp_path / "o")
     assert rows and all({"validation", "value", "target", "pass"} <= set(r) for r in rows)
+
+
+HYDROSTATIC = """\
+[case]
+name = "tank_as_a_file"
+dim = 2
+[fluid]
+rho0 = 1000.0
+nu = 0.05
+c0 = 31.32091952673165
+velocity_scale = 3.132091952673165   # √(g H): the built-in case's velocity scale
+gravity = [0.0, -9.81]
+[[fluid.region]]
+shape = {shape = "box", lo = [0.0, 0.0], hi = [1.0, 1.0]}
+[resolution]
+dx = 0.05
+[scheme]
+viscosity_correction = "lattice"
+[[solid]]
+name = "tank"
+shape = {shape = "tank", lo = [0.0, 0.0], hi = [1.0, 1.2]}
+[run]
+t_end = 1.0
+[output]
+interval = 0.1
+"""
+
+
+def test_the_hydrostatic_tank_as_a_case_file_is_the_builtin_case(tmp_path):
+    """The built-in hydrostatic tank (nx = 20) written as a case file builds the same
+    particles in the same order — the wall lattice to one unit in the last place (the case
+    file counts it from the origin, the built-in case from the outer wall face) — and 30
+    steps of each agree to round-off."""
+    from sphsim.case import find
+    p = write(tmp_path, HYDROSTATIC)
+    case, cfg = find("hydrostatic"), None
+    A = case.build(case.configure())
+    cb = find(str(p))
+    B = cb.build(cb.configure())
+    assert A.state.n_fluid == B.state.n_fluid and A.state.n == B.state.n
+    assert np.array_equal(A.state.x[:A.state.n_fluid], B.state.x[:B.state.n_fluid])
+    assert np.abs(A.state.x - B.state.x).max() <= 4e-16
+    for f in ("u", "rho", "p", "m", "kind"):
+        assert np.array_equal(getattr(A.state, f), getattr(B.state, f)), f
+    assert A.dt == B.dt and A.model.describe() == B.model.describe()
+    a = run_case("hydrostatic", tmp_path / "a", steps=30, progress=False, threads=1)
+    b = run_case(str(p), tmp_path / "b", steps=30, progress=False, threads=1)
+    nf = a.state.n_fluid
+    assert np.abs(a.state.x[:nf] - b.state.x[:nf]).max() <= 1e-12
+    # (fluid densities: a wall particle exactly one support from the fluid takes the
+    # extrapolated state of a neighbour whose weight is 0 or an ulp above it)
+    assert np.abs(a.state.rho[:nf] - b.state.rho[:nf]).max() <= 1e-9 * 1000.0

@@ -358,14 +358,17 @@ def _tank(g, lo, hi, open_sides, thickness, key, r):
     d = lo.size
     sides = [f"{a}{s}" for a in "xyz"[:d] for s in "-+"]
     inner_lo, inner_hi = lo.copy(), hi.copy()
+    outer_lo, outer_hi = lo - thickness, hi + thickness
     for side in open_sides:
         r.string(f"{key}.open", side, sides)
         ax = "xyz".index(side[0])
-        if side[1] == "-":
+        if side[1] == "-":      # no wall on this side: the walls end at the box's face
             inner_lo[ax] = lo[ax] - 2 * thickness - 1.0
+            outer_lo[ax] = lo[ax]
         else:
             inner_hi[ax] = hi[ax] + 2 * thickness + 1.0
-    tank = g.Box(lo - thickness, hi + thickness) - g.Box(inner_lo, inner_hi)
+            outer_hi[ax] = hi[ax]
+    tank = g.Box(outer_lo, outer_hi) - g.Box(inner_lo, inner_hi)
     # the walls mirror across the wetted surface (normals and depths from the inner box),
     # not across the tank's dry outside
     tank.wetted = g.Box(inner_lo, inner_hi)
