@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: run test bench validate clean
+.PHONY: run test bench validate docs clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,8 +26,20 @@ bench: $(STAMP)
 validate: $(STAMP)
 	$(VENV)/bin/sphsim validate all --out validation
 
+# the documentation site, warnings as errors: docs/ -> site/ (open site/index.html)
+DOCSTAMP := $(VENV)/.installed-docs
+
+$(DOCSTAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet --prefer-binary -e '.[docs]'
+	touch $(DOCSTAMP)
+
+docs: $(DOCSTAMP)
+	$(VENV)/bin/mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache
+	rm -rf $(VENV) $(OUT) .pytest_cache site
 
 # sphsim against PySPH 1.0b2 on the cavity (first run installs PySPH into benchmarks/pysph-env)
 .PHONY: bench-pysph

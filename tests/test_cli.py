@@ -109,18 +109,14 @@ def test_example_script_runs_and_matches_the_series(tmp_path):
     assert (tmp_path / "out" / "example_poiseuille" / "result.h5").exists()
 
 
-def test_readme_operator_snippet_runs():
-    """The README's operator-library code block, verbatim (its own assert included)."""
-    text = (ROOT / "README.md").read_text()
-    start = text.index("    import numpy as np\n    from sphsim import operators as op")
-    block = []
-    for line in text[start:].splitlines():
-        if line and not line.startswith("    "):
-            break
-        block.append(line[4:])
-    code = "\n".join(block)
-    assert "op.inner" in code and "assert" in code
-    exec(compile(code, "README.md", "exec"), {})
+def test_docs_operator_snippet_runs():
+    """The operator-library example of docs/howto/operators.md, verbatim (its own assert
+    included): the page says the test suite runs it as written."""
+    text = (ROOT / "docs" / "howto" / "operators.md").read_text()
+    blocks = text.split("```python\n")[1:]
+    code = next(b.split("\n```", 1)[0] for b in blocks if "op.inner" in b)
+    assert "assert" in code
+    exec(compile(code, "docs/howto/operators.md", "exec"), {})
 
 
 def test_resume_t_end_replaces_a_stored_step_limit(tmp_path, capsys):

@@ -1,0 +1,85 @@
+site_name: sphsim
+site_description: Weakly compressible SPH in Python, validated against published data
+docs_dir: docs
+site_dir: site
+use_directory_urls: false   # the built site opens from disk (site/index.html), no server needed
+strict: true
+
+theme:
+  name: readthedocs
+  highlightjs: false        # code is coloured by Pygments at build time: nothing is fetched
+  navigation_depth: 3
+
+markdown_extensions:
+  - toc:
+      permalink: true
+  - tables
+  - admonition
+  - attr_list
+  - def_list
+  - pymdownx.highlight:
+      use_pygments: true
+  - pymdownx.superfences
+
+extra_css:
+  - css/extra.css
+
+hooks:
+  - tools/docs_hooks.py     # generates the CLI, case, validation and performance tables
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [src]
+          options:
+            extensions:
+              - tools/griffe_rst.py:RstToMarkdown   # the docstrings' reST roles and tables
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            show_signature_annotations: false
+            members_order: source
+            filters: ["!^_"]
+            heading_level: 2
+            merge_init_into_class: true
+            show_if_no_docstring: false
+
+not_in_nav: |
+  your-own-case.md
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - "Tutorial: the lid-driven cavity": tutorial-cavity.md
+  - How-to guides:
+      - Choose dx, h/dx, c0 and the wall model: howto/resolution.md
+      - Run long jobs, resume, read checkpoints: howto/long-runs.md
+      - Use the operator library: howto/operators.md
+      - Measure speed: howto/benchmarks.md
+  - Reference:
+      - Command line: reference/cli.md
+      - Cases and their parameters: reference/cases.md
+      - Output format: reference/output.md
+      - Python API:
+          - Overview: reference/api/index.md
+          - sphsim.kernels: reference/api/kernels.md
+          - sphsim.operators: reference/api/operators.md
+          - sphsim.eos: reference/api/eos.md
+          - sphsim.forces: reference/api/forces.md
+          - sphsim.walls: reference/api/walls.md
+          - sphsim.model: reference/api/model.md
+          - sphsim.integrators: reference/api/integrators.md
+          - sphsim.simulation: reference/api/simulation.md
+          - sphsim.state: reference/api/state.md
+          - sphsim.runner: reference/api/runner.md
+          - sphsim.cases: reference/api/cases.md
+          - sphsim.io: reference/api/io.md
+  - The method: method.md
+  - Validation:
+      - Current results: validation.md
+      - The cavity in depth: cavity_validation.md
+  - Performance: performance.md

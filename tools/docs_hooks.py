@@ -1,0 +1,397 @@
+"""MkDocs hooks for sphsim's documentation: the pages that must not go stale are generated
+while ``make docs`` builds the site, from the code and the recorded results.
+
+A page asks for a generated block with a marker line of its own:
+
+``<!-- sphsim:cli -->``
+    every command and option of ``sphsim``, from the argparse parser of :mod:`sphsim.cli`;
+``<!-- sphsim:cases -->``
+    every case in :data:`sphsim.cases.REGISTRY` with its ``PARAMS``;
+``<!-- sphsim:validation -->``
+    the tables of ``validation/report.md`` (written by ``make validate``), its figures;
+``<!-- sphsim:performance -->``
+    the tables of ``benchmarks/results/latest.json`` (written by ``make bench``).
+
+An option of the command line that has neither a ``help`` text in the parser nor an entry
+in :data:`OPTION_DOCS`, or an entry that names no option, is a warning, and ``mkdocs build
+--strict`` fails on it: the reference cannot silently fall behind the parser.
+
+In every page, "equations.md §N" in a docstring becomes a link to §N of the method page.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import logging
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+log = logging.getLogger("mkdocs.plugins.sphsim_docs")
+
+MARKER = re.compile(r"^<!-- sphsim:(\w+) -->$", re.M)
+
+# What the parser does not say about an option (argparse has no help text for these).
+# Keys: "--option" for every command that has it, or "command --option" for one.
+OPTION_DOCS = {
+    "--nx": "fluid particles across the case's reference length (the case parameter `nx`)",
+    "--t-end": "simulated end time in seconds, counted from the run's start (overrides the "
+               "case's `t_end`)",
+    "--steps": "stop after this many steps, counted from the run's start",
+    "--set": "set a case parameter, `KEY=VALUE`; repeat for several (after `--config`)",
+    "--config": "a TOML file: a flat table of case parameters (applied before `--set`)",
+    "run --out": "the output directory (required)",
+    "validate --out": "the output directory (default: `out/cavity_reRE`, `out/dam_break`, "
+                      "`out/NAME` for a named validation, `validation` for `all`)",
+    "--overwrite": "replace a result already in `--out` (otherwise refused, exit 2)",
+    "--quiet": "no derived-parameter header, no progress lines",
+    "--checkpoint-every": "also write `DIR/checkpoint.h5` every STEPS steps",
+    "--checkpoint-seconds": "write `DIR/checkpoint.h5` every S seconds of wall time "
+                            "(and always at the end)",
+    "--on-blowup": "on NaN/Inf, a density deviation or a leak: `stop` (exit 3) or `warn` "
+                   "and go on (NaN/Inf stops either way)",
+    "run case": "the case to run (`sphsim cases` lists them)",
+    "resume dir": "a result directory with a `checkpoint.h5`",
+    "validate case": "`cavity`, `dam_break`, `all` (every validation of `make validate`) "
+                     "or the name of one validation of the report",
+    "validate --re": "Reynolds number of the cavity: 100, 400 or 1000 (Ghia et al. "
+                     "tabulate these)",
+    "info dir": "a result directory",
+    "demo --out": "accepted and unused: the demonstration only prints",
+}
+
+
+# What a command's one-line help does not say.
+COMMAND_NOTES = {
+    "run": "`sphsim run CASE --help` prints that case's parameters, defaults and units "
+           "(the [case reference](cases.md) has them all). Configuration is layered: the "
+           "case's defaults, then `--config FILE.toml`, then each `--set KEY=VALUE`; an "
+           "unknown key, a wrong type or a value out of range is refused with one line on "
+           "stderr and exit code 2, before anything is written.",
+    "resume": "Continues from `DIR/checkpoint.h5` to the run's own end, or to a new "
+              "`--t-end` / `--steps` (both counted from the run's start). Frames written "
+              "after the checkpoint's step are dropped first, so the result is the one an "
+              "uninterrupted run writes.",
+    "validate": "`sphsim validate cavity` runs the cavity at `--re` and compares its "
+                "centrelines with Ghia et al. (1982) and the converged solution; "
+                "`dam_break` compares the surge front with Martin & Moyce (1952). For these "
+                "two the case options (`--nx`, `--t-end`, `--set`, …) apply. `all` runs "
+                "every validation of the report and writes `OUT/report.md`; a name of the "
+                "report (such as `cavity_re100_nx100` or `taylor_green3d`) runs that one at "
+                "its stated resolution; for these the case options are not used.",
+    "info": "Prints the case, its configuration, the particle count, the frames and their "
+            "times, whether the run completed and whether it can be resumed.",
+}
+
+
+# --------------------------------------------------------------------------------------
+# the command line
+
+
+def _subcommands(parser):
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            helps = {a.dest: a.help for a in action._choices_actions}
+            return [(name, sp, helps.get(name, "")) for name, sp in action.choices.items()]
+    return []
+
+
+def _option_doc(cmd: str, action, used: set) -> str:
+    name = action.option_strings[-1] if action.option_strings else action.dest
+    for key in (f"{cmd} {name}", name):
+        if key in OPTION_DOCS:
+            used.add(key)
+            extra = OPTION_DOCS[key]
+            return f"{action.help}; {extra}" if action.help else extra
+    if action.help and action.help != argparse.SUPPRESS:
+        return action.help
+    log.warning("sphsim docs: option '%s' of 'sphsim %s' has no help text in sphsim.cli "
+                "and no entry in tools/docs_hooks.py OPTION_DOCS", name, cmd)
+    return ""
+
+
+def _option_form(action) -> str:
+    if not action.option_strings:
+        return f"`{action.metavar or action.dest.upper()}`"
+    forms = ", ".join(f"`{o}`" for o in action.option_strings)
+    if action.nargs == 0:
+        return forms
+    if action.choices:
+        return f"{forms} `{{{','.join(map(str, action.choices))}}}`"
+    meta = action.metavar or action.dest.upper()
+    return f"{forms} `{meta}`"
+
+
+def _default(action) -> str:
+    if action.nargs == 0 or action.default in (None, [], argparse.SUPPRESS):
+        return ""
+    return f"`{action.default}`"
+
+
+def cli_markdown() -> str:
+    from sphsim import cli
+    parser = cli.build_parser()
+    used: set = set()
+    out = [f"`sphsim` — {parser.description}", "", "```text", parser.format_usage().strip(),
+           "```", "", "| command | what it does |", "|---|---|"]
+    subs = _subcommands(parser)
+    for name, _, helptext in subs:
+        out.append(f"| [`{name}`](#sphsim-{name}) | {helptext} |")
+    out += ["", "`sphsim --version` prints the version."]
+    exit_doc = cli.__doc__.split("Exit codes:", 1)[1].strip() if "Exit codes:" in (
+        cli.__doc__ or "") else ""
+    if exit_doc:
+        out += ["", "Exit codes: " + " ".join(exit_doc.replace("``", "`").split())]
+    out.append("")
+    names = {n for n, _, _ in subs}
+    for key in sorted(set(COMMAND_NOTES) - names):
+        log.warning("sphsim docs: COMMAND_NOTES entry '%s' names no command", key)
+    for name, sp, helptext in subs:
+        out += [f"## sphsim {name} {{#sphsim-{name}}}", "", helptext[:1].upper() + helptext[1:] +
+                ".", ""]
+        if name in COMMAND_NOTES:
+            out += [COMMAND_NOTES[name], ""]
+        out += ["```text", sp.format_usage().strip(), "```", ""]
+        rows = [a for a in sp._actions if not isinstance(a, argparse._HelpAction)]
+        if rows:
+            out += ["| argument | default | meaning |", "|---|---|---|"]
+            for a in rows:
+                out.append(f"| {_option_form(a)} | {_default(a)} | "
+                           f"{_option_doc(name, a, used).replace('|', '&#124;')} |")
+            out.append("")
+    for key in sorted(set(OPTION_DOCS) - used):
+        log.warning("sphsim docs: OPTION_DOCS entry '%s' names no option of the parser", key)
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------------------
+# the cases
+
+
+def _range(p) -> str:
+    if p.choices:
+        return " · ".join(f"`{c}`" for c in p.choices)
+    if p.type not in ("float", "int"):
+        return ""
+    lo = hi = ""
+    if p.lo is not None:
+        lo = f"{'>' if p.lo_open else '≥'} {p.lo:g}"
+    if p.hi is not None:
+        hi = f"{'<' if p.hi_open else '≤'} {p.hi:g}"
+    return ", ".join(s for s in (lo, hi) if s)
+
+
+def _value(v) -> str:
+    if v is None:
+        return "auto"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, tuple):
+        return ",".join(f"{c:g}" for c in v)
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def cases_markdown() -> str:
+    from sphsim import cases
+    names = cases.names()
+    out = ["| case | what it is |", "|---|---|"]
+    for n in names:
+        out.append(f"| [`{n}`](#case-{n}) | {cases.get(n).DESCRIPTION} |")
+    out.append("")
+    for n in names:
+        mod = cases.get(n)
+        out += [f"## {n} {{#case-{n}}}", "", mod.DESCRIPTION[:1].upper() + mod.DESCRIPTION[1:] +
+                ".", "", f"`sphsim run {n} --out DIR` · module `{mod.__name__}`", "",
+                "| parameter | default | unit | accepts | meaning |", "|---|---|---|---|---|"]
+        for p in mod.PARAMS:
+            out.append(f"| `{p.name}` | `{_value(p.default)}` | {p.unit} | {_range(p)} | "
+                       f"{p.doc.replace('|', '&#124;')} |")
+        vals = getattr(mod, "VALIDATIONS", None)
+        if vals:
+            out += ["", "Validations (`make validate`; one by name: `sphsim validate NAME`): "
+                    + ", ".join(f"`{v}`" for v in vals)]
+        out.append("")
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------------------
+# recorded results: validation/report.md and benchmarks/results/latest.json
+
+
+def _recorded(path: Path) -> str:
+    """When ``path`` was written: its last commit's date if the file is committed and
+    unchanged, else its modification time (both UTC)."""
+    try:
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", str(path)], cwd=ROOT,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        if not dirty:
+            d = subprocess.run(["git", "log", "-1", "--format=%cI", "--", str(path)],
+                               cwd=ROOT, capture_output=True, text=True,
+                               timeout=10).stdout.strip()
+            if d:
+                t = datetime.datetime.fromisoformat(d).astimezone(datetime.timezone.utc)
+                return t.strftime("%Y-%m-%d %H:%M UTC") + " (the commit that recorded it)"
+    except (OSError, subprocess.SubprocessError):
+        pass
+    t = datetime.datetime.fromtimestamp(path.stat().st_mtime, datetime.timezone.utc)
+    return t.strftime("%Y-%m-%d %H:%M UTC") + " (the file's modification time)"
+
+
+REPORT = ROOT / "validation" / "report.md"
+BENCH = ROOT / "benchmarks" / "results" / "latest.json"
+FIGURES = "validation-figures"   # where the report's figures land in the site
+
+
+def _report_figures() -> list[str]:
+    if not REPORT.exists():
+        return []
+    return re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", REPORT.read_text())
+
+
+def validation_markdown() -> str:
+    if not REPORT.exists():
+        return ("No validation report is stored in this checkout: `make validate` writes "
+                "`validation/report.md`, and the next `make docs` shows it here.")
+    text = REPORT.read_text()
+    machine = re.search(r"^(?:\*\*)?[Mm]achine:?(?:\*\*)?:?\s*(.+)$", text, re.M)
+    out = ["Command: `make validate` (that is, `sphsim validate all --out validation`), "
+           "which writes `validation/report.md`; this page is built from that file.", "",
+           f"Recorded: {_recorded(REPORT)}.", "",
+           "Machine: " + (machine.group(1).strip() if machine else
+                          "not recorded in the report; `make validate` runs on the machine "
+                          "that calls it, and a row's wall time and particle-steps per second "
+                          "are that machine's.") , ""]
+    body = text.split("\n", 1)[1] if text.startswith("# ") else text
+    # headings one level down (the page has its own title); figures into the site
+    body = re.sub(r"^(#{2,5}) ", lambda m: "#" + m.group(1) + " ", body, flags=re.M)
+    body = re.sub(r"!\[([^\]]*)\]\(([^)]+\.png)\)",
+                  lambda m: f"![{m.group(1)}]({FIGURES}/{m.group(2)})", body)
+    return "\n".join(out) + "\n" + body
+
+
+def _fmt(v, spec):
+    return "—" if v is None else format(v, spec)
+
+
+def performance_markdown() -> str:
+    if not BENCH.exists():
+        return ("No benchmark record is stored in this checkout: `make bench` writes "
+                "`benchmarks/results/latest.json`, and the next `make docs` shows it here.")
+    rec = json.loads(BENCH.read_text())
+    m = rec.get("machine", {})
+    la0 = rec.get("load_average_before") or [None]
+    la1 = rec.get("load_average_after") or [None]
+    out = [f"Command: `make bench` (`{rec.get('command', 'python benchmarks/run.py')}`), "
+           "which writes `benchmarks/results/latest.json`; this page is built from that file.",
+           "",
+           f"Recorded: {rec.get('started_utc', '?')} to {rec.get('finished_utc', '?')}, "
+           f"commit {m.get('commit', '?')}.", "",
+           f"Machine: {m.get('cpu', '?')}, {m.get('cores', '?')} cores, "
+           f"{m.get('memory_gib', '?')} GiB; {m.get('os', '')}; Python {m.get('python', '?')}, "
+           f"Numba {m.get('numba', '?')}, vectors {m.get('vectors', '?')}. "
+           f"Load average (1 min) {_fmt(la0[0], '.1f')} before, {_fmt(la1[0], '.1f')} after: "
+           "above 0 means other work shared the cores, and every rate below is lower for it.",
+           ""]
+    b = rec.get("benchmarks", {})
+    solver = (b.get("bench_solver") or {}).get("result")
+    if solver:
+        out += ["### The full step (`benchmarks/bench_solver.py`)", "",
+                "Particle-steps per second = particles (fluid + wall) × steps / seconds of "
+                "stepping, the median of the timed blocks; set-up and compilation apart. "
+                "`auto:N` is the thread tuner that `sphsim run` uses, ending on N threads.", "",
+                "| case | dim | particles | steps | step s | setup s | M particle-steps/s "
+                "| M pairs/s | B/particle | threads | spread |",
+                "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in solver:
+            case = r["case"] if r["case"] != "cavity" else "cavity"
+            spread = "—" if r.get("spread") is None else f"{100 * r['spread']:.0f} %"
+            out.append(f"| {case} | {r['dim']} | {r['n']:,} | {r['steps']} | {r['secs']:.2f} | "
+                       f"{r['setup']:.1f} | {r['pss'] / 1e6:.3f} | {r['pairs'] / 1e6:.1f} | "
+                       f"{(r['rss'] - r['base']) / r['n']:.0f} | {r['threads']} | {spread} |")
+        out.append("")
+    prof = (b.get("bench_profile") or {}).get("result")
+    if prof:
+        total = sum(prof.values())
+        out += ["### The cavity step, part by part (`benchmarks/bench_profile.py`)", "",
+                "| part | seconds | share |", "|---|---|---|"]
+        for k, v in sorted(prof.items(), key=lambda kv: -kv[1]):
+            out.append(f"| {k} | {v:.3f} | {100 * v / total:.1f} % |")
+        out.append("")
+    ops = (b.get("bench_operators") or {}).get("result")
+    if ops:
+        out += ["### Neighbour search and one G^k sweep (`benchmarks/bench_operators.py`)", "",
+                "2D periodic lattice, h = 1.5 dx, Wendland C2, best of the repetitions.", "",
+                "| particles | threads | search s | G^k s | pairs/s | B/particle (list) |",
+                "|---|---|---|---|---|---|"]
+        for r in ops:
+            out.append(f"| {r['n']:,} | {r['threads']} | {r['search_s']:.4f} | "
+                       f"{r['sweep_s']:.4f} | {r['n_pairs'] / r['sweep_s']:.3g} | "
+                       f"{r['bytes_per_particle']:.0f} ({r['nl_bytes_per_particle']:.0f}) |")
+        out.append("")
+    rest = [f"`{k}` {v.get('seconds', '?')} s" + ("" if v.get("ok", True) else
+                                                 f" (failed: {v.get('error')})")
+            for k, v in b.items()]
+    out += ["Every benchmark of the run and its time: " + ", ".join(rest) + ". "
+            "(`bench_threads` prints its table and returns no rows.)"]
+    return "\n".join(out)
+
+
+GENERATORS = {"cli": cli_markdown, "cases": cases_markdown,
+              "validation": validation_markdown, "performance": performance_markdown}
+
+
+# --------------------------------------------------------------------------------------
+# the hooks
+
+
+def on_config(config, **kwargs):
+    src = str(ROOT / "src")
+    if src not in sys.path:
+        sys.path.insert(0, src)   # document this tree, not an installed copy
+    return config
+
+
+def on_files(files, config, **kwargs):
+    """The report's figures, copied into the site beside the validation page."""
+    from mkdocs.structure.files import File
+    for rel in _report_figures():
+        src = ROOT / "validation" / rel
+        if src.exists():
+            files.append(File.generated(config, f"{FIGURES}/{rel}", abs_src_path=str(src)))
+        else:
+            log.warning("sphsim docs: validation/report.md shows %s, which is not stored", rel)
+    return files
+
+
+def on_page_markdown(markdown, page, config, files, **kwargs):
+    def gen(m):
+        name = m.group(1)
+        if name not in GENERATORS:
+            log.warning("sphsim docs: %s asks for an unknown generated block '%s'",
+                        page.file.src_uri, name)
+            return m.group(0)
+        return GENERATORS[name]()
+    return MARKER.sub(gen, markdown)
+
+
+def on_page_content(html, page, config, files, **kwargs):
+    """In the API pages, '§N' (and the docstrings' 'equations.md §N') link to the method."""
+    if not page.file.src_uri.startswith("reference/api/"):
+        return html
+    depth = page.file.src_uri.count("/")
+    target = "../" * depth + "method.html"
+
+    def link(m):
+        sec = m.group(1)
+        return f'<a href="{target}#s{sec.replace(".", "-")}">§{sec}</a>'
+    html = re.sub(r"\(equations\.md\)", "(the method)", html)
+    html = re.sub(r"equations\.md(?= §)", "the method,", html)
+    # only in text, not inside tags
+    parts = re.split(r"(<[^>]+>)", html)
+    return "".join(p if p.startswith("<") else re.sub(r"§(\d(?:\.\d)?)", link, p)
+                   for p in parts)
