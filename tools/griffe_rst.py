@@ -5,7 +5,10 @@ This turns the few constructs they use into their Markdown equivalents before re
 - ``:func:`~a.b.c``` → `` `c` ``, ``:class:`a.b.C``` → `` `a.b.C` `` (any role);
 - ````literal```` → `` `literal` ``;
 - a paragraph ending in ``::`` (an RST literal block follows) → ``:``;
-- simple tables (columns framed by ``====  ====`` lines) → Markdown tables.
+- simple tables (columns framed by ``====  ====`` lines) → Markdown tables;
+- in a numpydoc ``Parameters`` section, a line ``name : what it is`` whose right side is a
+  description rather than a type (the compact style of several classes here) becomes
+  ``name :`` with the description below it, so that it renders as the description.
 
 Only the rendered text changes; the source docstrings stay as they are.
 """
@@ -71,8 +74,27 @@ def _tables(text: str) -> str:
     return "\n".join(out)
 
 
+_TYPE = re.compile(r"^[A-Za-z_][\w.]*( of [\w ]+)?(, optional)?$")
+_ITEM = re.compile(r"^([A-Za-z_][\w, ]*) : (.+)$")
+
+
+def _parameters(text: str) -> str:
+    lines = text.split("\n")
+    out, section = [], None
+    for i, line in enumerate(lines):
+        nxt = lines[i + 1] if i + 1 < len(lines) else ""
+        if re.match(r"^-{3,}$", nxt) and line.strip():
+            section = line.strip()
+        m = _ITEM.match(line)
+        if section == "Parameters" and m and not _TYPE.match(m.group(2).strip()):
+            out += [f"{m.group(1)} :", "    " + m.group(2)]
+        else:
+            out.append(line)
+    return "\n".join(out)
+
+
 def to_markdown(text: str) -> str:
-    text = _tables(text)
+    text = _parameters(_tables(text))
     text = _ROLE.sub(_role, text)
     text = _LITERAL.sub(r"`\1`", text)
     return re.sub(r"::$", ":", text, flags=re.M)
