@@ -23,6 +23,7 @@ markdown_extensions:
 
 extra_css:
   - css/extra.css
+  - css/pygments.css
 
 hooks:
   - tools/docs_hooks.py     # generates the CLI, case, validation and performance tables
