@@ -16,7 +16,8 @@ An option of the command line that has neither a ``help`` text in the parser nor
 in :data:`OPTION_DOCS`, or an entry that names no option, is a warning, and ``mkdocs build
 --strict`` fails on it: the reference cannot silently fall behind the parser.
 
-In every page, "equations.md §N" in a docstring becomes a link to §N of the method page.
+In the reference pages, "§N" (and a docstring's "equations.md §N") becomes a link to §N of
+the method page.
 """
 from __future__ import annotations
 
@@ -380,8 +381,9 @@ def on_page_markdown(markdown, page, config, files, **kwargs):
 
 
 def on_page_content(html, page, config, files, **kwargs):
-    """In the API pages, '§N' (and the docstrings' 'equations.md §N') link to the method."""
-    if not page.file.src_uri.startswith("reference/api/"):
+    """In the reference pages (generated from the code), '§N' (and the docstrings'
+    'equations.md §N') link to that section of the method."""
+    if not page.file.src_uri.startswith("reference/"):
         return html
     depth = page.file.src_uri.count("/")
     target = "../" * depth + "method.html"
