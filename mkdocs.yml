@@ -4,6 +4,12 @@ docs_dir: docs
 site_dir: site
 use_directory_urls: false   # the built site opens from disk (site/index.html), no server needed
 strict: true
+validation:                 # a broken link or anchor fails the build
+  links:
+    not_found: warn
+    anchors: warn
+    absolute_links: warn
+    unrecognized_links: warn
 
 theme:
   name: readthedocs
