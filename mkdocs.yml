@@ -46,7 +46,7 @@ plugins:
               - tools/griffe_rst.py:RstToMarkdown   # the docstrings' reST roles and tables
             docstring_style: numpy
             show_source: false
-            show_root_heading: true
+            show_root_heading: false   # the page title names the module
             show_root_full_path: true
             show_signature_annotations: false
             members_order: source
