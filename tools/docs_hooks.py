@@ -287,16 +287,19 @@ def performance_markdown() -> str:
     m = rec.get("machine", {})
     la0 = rec.get("load_average_before") or [None]
     la1 = rec.get("load_average_after") or [None]
-    out = [f"Command: `make bench` (`{rec.get('command', 'python benchmarks/run.py')}`), "
-           "which writes `benchmarks/results/latest.json`; this page is built from that file.",
+    cmd = rec.get("command", "?")
+    out = [f"Command: `{cmd}`" + (" (`make bench`)" if cmd == "python benchmarks/run.py" else "")
+           + "; this page is built from the record it wrote, "
+           "`benchmarks/results/latest.json`.",
            "",
            f"Recorded: {rec.get('started_utc', '?')} to {rec.get('finished_utc', '?')}, "
            f"commit {m.get('commit', '?')}.", "",
            f"Machine: {m.get('cpu', '?')}, {m.get('cores', '?')} cores, "
            f"{m.get('memory_gib', '?')} GiB; {m.get('os', '')}; Python {m.get('python', '?')}, "
            f"Numba {m.get('numba', '?')}, vectors {m.get('vectors', '?')}. "
-           f"Load average (1 min) {_fmt(la0[0], '.1f')} before, {_fmt(la1[0], '.1f')} after: "
-           "above 0 means other work shared the cores, and every rate below is lower for it.",
+           f"Load average (1 min) {_fmt(la0[0], '.1f')} before the run, {_fmt(la1[0], '.1f')} "
+           "after it: a load well above 0 before the run means other work shared the cores, "
+           "and every rate below is lower for it.",
            ""]
     b = rec.get("benchmarks", {})
     solver = (b.get("bench_solver") or {}).get("result")
@@ -309,9 +312,8 @@ def performance_markdown() -> str:
                 "| M pairs/s | B/particle | threads | spread |",
                 "|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in solver:
-            case = r["case"] if r["case"] != "cavity" else "cavity"
             spread = "—" if r.get("spread") is None else f"{100 * r['spread']:.0f} %"
-            out.append(f"| {case} | {r['dim']} | {r['n']:,} | {r['steps']} | {r['secs']:.2f} | "
+            out.append(f"| {r['case']} | {r['dim']} | {r['n']:,} | {r['steps']} | {r['secs']:.2f} | "
                        f"{r['setup']:.1f} | {r['pss'] / 1e6:.3f} | {r['pairs'] / 1e6:.1f} | "
                        f"{(r['rss'] - r['base']) / r['n']:.0f} | {r['threads']} | {spread} |")
         out.append("")
