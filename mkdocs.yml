@@ -55,21 +55,22 @@ plugins:
             merge_init_into_class: true
             show_if_no_docstring: false
 
-not_in_nav: |
-  your-own-case.md
-
 nav:
   - Home: index.md
   - Getting started: getting-started.md
   - "Tutorial: the lid-driven cavity": tutorial-cavity.md
+  - "Tutorial: your own case": tutorial-own-case.md
   - How-to guides:
       - Choose dx, h/dx, c0 and the wall model: howto/resolution.md
       - Run long jobs, resume, read checkpoints: howto/long-runs.md
       - Use the operator library: howto/operators.md
       - Measure speed: howto/benchmarks.md
+      - Look at a run (render): render.md
+      - Make geometry: geometry.md
   - Reference:
       - Command line: reference/cli.md
       - Cases and their parameters: reference/cases.md
+      - Case files (the schema): reference/case-files.md
       - Output format: reference/output.md
       - Python API:
           - Overview: reference/api/index.md
@@ -83,7 +84,14 @@ nav:
           - sphsim.simulation: reference/api/simulation.md
           - sphsim.state: reference/api/state.md
           - sphsim.runner: reference/api/runner.md
+          - sphsim.case: reference/api/case.md
           - sphsim.cases: reference/api/cases.md
+          - sphsim.casefile: reference/api/casefile.md
+          - sphsim.geometry: reference/api/geometry.md
+          - sphsim.motion: reference/api/motion.md
+          - sphsim.probes: reference/api/probes.md
+          - sphsim.references: reference/api/references.md
+          - sphsim.render: reference/api/render.md
           - sphsim.io: reference/api/io.md
   - The method: method.md
   - Validation:

@@ -140,9 +140,9 @@ interval = 0.005
 
 
 def test_schema_lists_every_key_the_documentation_gives():
-    """docs/case_files.md documents every key of the schema, and a file using all of them
+    """docs/reference/case-files.md documents every key of the schema, and a file using all of them
     (motion and reference keys included) builds and runs."""
-    doc = (ROOT / "docs" / "case_files.md").read_text()
+    doc = (ROOT / "docs" / "reference" / "case-files.md").read_text()
     for sec, keys in SCHEMA.items():
         assert f"[{sec}]" in doc or f"[[{sec}]]" in doc, sec
         for k in keys:

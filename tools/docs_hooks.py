@@ -37,32 +37,7 @@ MARKER = re.compile(r"^<!-- sphsim:(\w+) -->$", re.M)
 
 # What the parser does not say about an option (argparse has no help text for these).
 # Keys: "--option" for every command that has it, or "command --option" for one.
-OPTION_DOCS = {
-    "--nx": "fluid particles across the case's reference length (the case parameter `nx`)",
-    "--t-end": "simulated end time in seconds, counted from the run's start (overrides the "
-               "case's `t_end`)",
-    "--steps": "stop after this many steps, counted from the run's start",
-    "--set": "set a case parameter, `KEY=VALUE`; repeat for several (after `--config`)",
-    "--config": "a TOML file: a flat table of case parameters (applied before `--set`)",
-    "run --out": "the output directory (required)",
-    "validate --out": "the output directory (default: `out/cavity_reRE`, `out/dam_break`, "
-                      "`out/NAME` for a named validation, `validation` for `all`)",
-    "--overwrite": "replace a result already in `--out` (otherwise refused, exit 2)",
-    "--quiet": "no derived-parameter header, no progress lines",
-    "--checkpoint-every": "also write `DIR/checkpoint.h5` every STEPS steps",
-    "--checkpoint-seconds": "write `DIR/checkpoint.h5` every S seconds of wall time "
-                            "(and always at the end)",
-    "--on-blowup": "on NaN/Inf, a density deviation or a leak: `stop` (exit 3) or `warn` "
-                   "and go on (NaN/Inf stops either way)",
-    "run case": "the case to run (`sphsim cases` lists them)",
-    "resume dir": "a result directory with a `checkpoint.h5`",
-    "validate case": "`cavity`, `dam_break`, `all` (every validation of `make validate`) "
-                     "or the name of one validation of the report",
-    "validate --re": "Reynolds number of the cavity: 100, 400 or 1000 (Ghia et al. "
-                     "tabulate these)",
-    "info dir": "a result directory",
-    "demo --out": "accepted and unused: the demonstration only prints",
-}
+OPTION_DOCS: dict[str, str] = {}
 
 
 # What a command's one-line help does not say.

@@ -2,7 +2,7 @@
 like any built-in case (``sphsim run my_tank.toml --out DIR``, ``sphsim check my_tank.toml``).
 
 A case file is data only: it is parsed, never evaluated. Every key is checked against the
-schema (:data:`SCHEMA`, listed in ``docs/case_files.md``); a wrong key, a wrong type, a value
+schema (:data:`SCHEMA`, listed in ``docs/reference/case-files.md``); a wrong key, a wrong type, a value
 outside its range, an empty or overlapping region is refused with one line that names the
 key and its line in the file. ``--set section.key=value`` overrides any key on the command
 line (the value read as a TOML value, e.g. ``--set resolution.dx=0.005``).

@@ -212,9 +212,14 @@ def _cmd_demo(args) -> int:
 
 
 def _add_run_control(p):
-    p.add_argument("--checkpoint-every", type=int, metavar="STEPS")
-    p.add_argument("--checkpoint-seconds", type=float, default=600.0, metavar="S")
-    p.add_argument("--on-blowup", choices=("stop", "warn"), default="stop")
+    p.add_argument("--checkpoint-every", type=int, metavar="STEPS",
+                   help="also write DIR/checkpoint.h5 every STEPS steps")
+    p.add_argument("--checkpoint-seconds", type=float, default=600.0, metavar="S",
+                   help="write DIR/checkpoint.h5 every S seconds of wall time (and always "
+                        "at the end; default 600)")
+    p.add_argument("--on-blowup", choices=("stop", "warn"), default="stop",
+                   help="on NaN/Inf, a density deviation or a leak: stop (exit 3) or warn "
+                        "and go on (NaN/Inf stops either way)")
     p.add_argument("--max-density-deviation", type=float, default=0.10, metavar="F",
                    help="blow-up when |rho/rho0 - 1| exceeds F (default 0.10)")
     p.add_argument("--threads", default="auto", metavar="N|auto",
@@ -224,14 +229,20 @@ def _add_run_control(p):
 
 def _add_case_args(p):
     """The options shared by ``run`` and ``validate``."""
-    p.add_argument("--nx", type=int)
-    p.add_argument("--t-end", type=float, dest="t_end")
-    p.add_argument("--steps", type=int)
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--config", metavar="FILE.toml")
-    p.add_argument("--out", metavar="DIR")
-    p.add_argument("--overwrite", action="store_true")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--nx", type=int,
+                   help="fluid particles across the case's reference length (parameter nx)")
+    p.add_argument("--t-end", type=float, dest="t_end",
+                   help="simulated end time in seconds, from the run's start")
+    p.add_argument("--steps", type=int, help="stop after this many steps from the run's start")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="set a parameter (a case file's: section.key=value); repeatable")
+    p.add_argument("--config", metavar="FILE.toml",
+                   help="a flat TOML table of case parameters (applied before --set)")
+    p.add_argument("--out", metavar="DIR", help="the output directory")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace a result already in --out (otherwise refused, exit 2)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no derived-parameter header, no progress lines")
     p.add_argument("--force", action="store_true",
                    help="accept a fixed dt above the stability limit")
     _add_run_control(p)
@@ -243,32 +254,36 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
     sub.add_parser("cases", help="list the cases, one line each")
     r = sub.add_parser("run", help="run a case", add_help=False)
-    r.add_argument("case")
+    r.add_argument("case", help="a case name (sphsim cases), a .toml case file or a .py case "
+                               "module")
     r.add_argument("-h", "--help", action="store_true", help="this case's parameters")
     _add_case_args(r)
     rs = sub.add_parser("resume", help="continue a run from its checkpoint")
-    rs.add_argument("dir")
-    rs.add_argument("--t-end", type=float, dest="t_end")
-    rs.add_argument("--steps", type=int)
-    rs.add_argument("--quiet", action="store_true")
+    rs.add_argument("dir", help="a result directory with a checkpoint.h5")
+    rs.add_argument("--t-end", type=float, dest="t_end",
+                    help="a new end time (default: the run's own)")
+    rs.add_argument("--steps", type=int, help="a new step limit, from the run's start")
+    rs.add_argument("--quiet", action="store_true", help="no progress lines")
     _add_run_control(rs)
     c = sub.add_parser("check", help="what a run would build, without running it")
-    c.add_argument("case")
-    c.add_argument("--nx", type=int)
-    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    c.add_argument("--config", metavar="FILE.toml")
+    c.add_argument("case", help="a case name, a .toml case file or a .py case module")
+    c.add_argument("--nx", type=int, help="fluid particles across the reference length")
+    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="set a parameter (a case file's: section.key=value); repeatable")
+    c.add_argument("--config", metavar="FILE.toml", help="a flat TOML table of parameters")
     c.add_argument("--force", action="store_true",
                    help="accept a fixed dt above the stability limit")
     v = sub.add_parser("validate", help="run a case and compare with its reference")
-    v.add_argument("case")
+    v.add_argument("case", help="a case with a reference (a name, a .toml or .py file), "
+                               "'all', or one validation of the report by name")
     v.add_argument("--re", type=float, help="cavity: the Reynolds number (100, 400, 1000)")
     v.add_argument("--only", metavar="NAMES", help="with 'all': comma-separated subset")
     v.add_argument("--with", dest="with_files", nargs="*", default=[], metavar="FILE",
                    help="with 'all': the validation runs of these case files too")
     _add_case_args(v)
     i = sub.add_parser("info", help="summarise a result directory")
-    i.add_argument("dir")
-    sub.add_parser("demo", help="a small operator demonstration").add_argument("--out")
+    i.add_argument("dir", help="a result directory")
+    sub.add_parser("demo", help="a small operator demonstration (prints a table)")
     from .render import add_parser as add_render_parser
     add_render_parser(sub)
     return p
