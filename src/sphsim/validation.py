@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cases as _cases
 from .io import open_result
 from .config import ConfigError
 from .runner import run_case
@@ -199,6 +200,24 @@ def _dam_break(wall_model, nx, case="dam_break", diffusion=None):
     return go
 
 
+def _case_rows(case, name):
+    """A case's own ``validate`` (the case contract) on the run of its ``VALIDATIONS[name]``
+    overrides, its rows joined into one report row."""
+    def go(root: Path):
+        mod = _cases.get(case)
+        out = root / name
+        sim, wall = _run(case, out, dict(mod.VALIDATIONS[name]))
+        rows = mod.validate(out, stream=io.StringIO())
+        return {"validation": rows[0]["validation"],
+                "metric": "; ".join(r["metric"] for r in rows),
+                "value": " / ".join(r["value"] for r in rows),
+                "target": " / ".join(r["target"] for r in rows),
+                "pass": all(r["pass"] for r in rows), "resolution": rows[0]["resolution"],
+                "wall_s": wall, "pss": sim.particle_steps_per_second,
+                **({"figure": rows[0]["figure"]} if rows[0].get("figure") else {})}
+    return go
+
+
 VALIDATIONS = {
     "poiseuille": _channel("poiseuille", 20),
     "couette": _channel("couette", 20),
@@ -219,6 +238,9 @@ VALIDATIONS = {
     # from 35 to 40: the steady state Ghia's solution is, as at nx = 100
     "cavity_re1000_t40": _cavity(1000, 50, 40.0, "_t40"),
     "cavity_re1000_nx100": _cavity(1000, 100, 40.0),  # steady from t ≈ 35 at nx = 100
+    # the cases written to the case contract: their own VALIDATIONS and validate()
+    **{n: _case_rows(c, n) for c in ("elliptical_drop", "standing_wave")
+       for n in _cases.get(c).VALIDATIONS},
 }
 
 

@@ -144,6 +144,8 @@ REGISTRY = {
     "dam_break3d": "sphsim.cases.dam_break3d",
     "cavity3d": "sphsim.cases.cavity3d",
     "taylor_green3d": "sphsim.cases.taylor_green3d",
+    "elliptical_drop": "sphsim.cases.elliptical_drop",
+    "standing_wave": "sphsim.cases.standing_wave",
 }
 
 

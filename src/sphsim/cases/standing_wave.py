@@ -1,0 +1,229 @@
+"""standing_wave: the first sloshing mode of a tank, against linear wave theory.
+
+A tank of length L = 1 with walls on the sides and the bottom, water of depth d = 0.5
+(ρ0 = 1000, g = 9.81 in −y), free top; Tait ξ = 7, C = −1 (p = 0 at the free surface).
+The first mode, k = π/L, amplitude A = 0.01 (kA = 0.031):
+
+    η = A cos(kx) cos(ωt),   ω² = g k tanh(k d)   (T = 2π/ω = 1.1818 s for the defaults).
+
+Initial state: the linear-theory state at t = 0, the instant the surface is at its highest
+at x = 0 and the fluid at rest — surface η = A cos(kx), velocity 0, pressure
+
+    p = ρ0 g [(d − y) + A cos(kx) cosh(ky) / cosh(kd)]   (y from the bottom),
+
+which vanishes on the displaced surface (to O(kA²)) and is the pressure whose gradient
+gives the mode's first acceleration; the hydrostatic pressure of the displaced column
+ρ0 g (d + η − y) would instead push the whole depth sideways at first and leave the
+difference to relax by sound waves. Particles: the cell-centred lattice of spacing
+dx = d/nx over [0, L] × [0, d], each column stretched vertically by (d + η(x))/d, so that
+the top particle follows the surface; volumes dx² (1 + η/d), densities by the inverse Tait
+law of that pressure.
+
+Sound speed c0 = 10 √(g d), the fastest free-surface (long) wave speed times 10: density
+variations ≈ gd/c0² = 1 %. The period of the compressible fluid (potential flow with
+φ_tt = c² ∇²φ − g φ_y, free surface φ_tt + g φ_y = 0, rigid bottom) is 0.04 % longer
+than the incompressible one at this c0 (0.16 % at 5 √(gd)); the amplitude correction to
+the period, O((kA)²), is about 1e-4: linear theory is the reference to well under 0.5 %.
+
+Viscosity: water's, ν = 1e-6 (its own damping, 2νk² = 2e-5 /s, is nil over the run).
+δ-SPH ``fourtakas`` (δ = 0.1), as in the hydrostatic tank: it leaves the hydrostatic part
+alone and damps the acoustic noise. Walls: Adami et al. (2012), as the hydrostatic tank.
+
+Measurement (:func:`surface_at_wall`, :func:`fit_period`): the elevation at the left
+wall is the height of the highest fluid particle within dx of it (the first lattice
+column), every output frame; the period is that of a least-squares fit of
+c + e^(−γt)(B cos ωt + C sin ωt) over the run (the offset c is the column's mean top),
+cross-checked by the mean spacing of the zero crossings of η − c; the decay is e^(−γ 5T),
+the amplitude after five periods relative to the first.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..config import Param
+from ..eos import Tait
+from ..model import WCSPH
+from ..state import Kind, ParticleState
+from ..walls import box_walls, get_model, layers_for
+from . import Setup, check_kernel_range, choose_time_step, common_params, lattice
+
+NAME = "standing_wave"
+DESCRIPTION = "first sloshing mode of a tank, period vs linear theory"
+
+
+def period(*, g: float = 9.81, L: float = 1.0, d: float = 0.5) -> float:
+    """Linear theory: T = 2π / √(g k tanh(k d)), k = π/L."""
+    k = math.pi / L
+    return 2.0 * math.pi / math.sqrt(g * k * math.tanh(k * d))
+
+
+PARAMS = common_params(nx=40, t_end=round(5 * period(), 4),
+                       c0=round(10 * math.sqrt(9.81 * 0.5), 3), h_over_dx=1.5,
+                       output_interval=0.02, wall="adami", tait_xi=7.0, tait_C=-1.0) + [
+    Param("L", 1.0, "float", "m", "tank length", lo=0, lo_open=True),
+    Param("d", 0.5, "float", "m", "still-water depth (nx particles across it)", lo=0,
+          lo_open=True),
+    Param("A", 0.01, "float", "m", "initial amplitude at the walls", lo=0, lo_open=True),
+    Param("g", 9.81, "float", "m/s²", "gravity (in −y)", lo=0, lo_open=True),
+    Param("rho0", 1000.0, "float", "kg/m³", "reference density", lo=0, lo_open=True),
+    Param("nu", 1e-6, "float", "m²/s", "kinematic viscosity (water)", lo=0),
+    Param("density_diffusion", "fourtakas", "str", "",
+          "δ-SPH density diffusion: none, molteni or fourtakas (see hydrostatic)",
+          choices=("none", "molteni", "fourtakas")),
+    Param("delta", 0.1, "float", "", "δ of the density diffusion", lo=0, hi=1),
+]
+VALIDATIONS = {"standing_wave": {"nx": 40}}
+TARGET = 0.005   # period within 0.5 % of linear theory
+
+
+def initial_pressure(x: np.ndarray, *, rho0, g, d, A, L) -> np.ndarray:
+    """Linear theory at t = 0 (see the module docstring), y from the bottom."""
+    k = math.pi / L
+    y = x[:, 1]
+    return rho0 * g * ((d - y) + A * np.cos(k * x[:, 0]) * np.cosh(k * y) / math.cosh(k * d))
+
+
+def build(cfg: dict) -> Setup:
+    check_kernel_range(cfg, 2)
+    L, d, A, g, rho0 = cfg["L"], cfg["d"], cfg["A"], cfg["g"], cfg["rho0"]
+    dx = d / cfg["nx"]
+    h = cfg["h_over_dx"] * dx
+    eos = Tait(rho0=rho0, c0=cfg["c0"], xi=cfg["tait_xi"], C=cfg["tait_C"])
+    wall = get_model(cfg["wall"])
+    x = lattice([0.0, 0.0], [L, d], dx)
+    stretch = 1.0 + A * np.cos(math.pi * x[:, 0] / L) / d
+    x[:, 1] *= stretch
+    rho = eos.density(initial_pressure(x, rho0=rho0, g=g, d=d, A=A, L=L))
+    fluid = ParticleState(x=x, u=0.0, m=rho * dx * dx * stretch, rho=rho,
+                          p=eos.pressure(rho), kind=Kind.FLUID)
+    dxw = wall.wall_spacing * dx
+    radius = 3.0 * h if cfg["kernel"] == "quintic_spline" else 2.0 * h
+    walls = box_walls([0.0, 0.0], [L, 1.2 * (d + A)], dxw, layers_for(radius, dxw),
+                      sides=[(True, True), (True, False)], rho0=rho0)
+    state = ParticleState.concat(fluid, walls)
+    model = WCSPH(dim=2, h=h, dx=dx, eos=eos, nu=cfg["nu"], k=cfg["k"],
+                  kernel=cfg["kernel"], wall=wall, body_acceleration=(0.0, -g),
+                  lj_D=cfg.get("lj_D"), lj_r0=cfg.get("lj_r0"),
+                  viscosity_correction="lattice" if cfg["viscosity_correction"] else None,
+                  density_diffusion=cfg["density_diffusion"], delta=cfg["delta"])
+    T = period(g=g, L=L, d=d)
+    u_wave = A * (2 * math.pi / T) / math.tanh(math.pi * d / L)  # the surface's speed
+    dt, limit, lims = choose_time_step(cfg, h=h, c0=eos.c0, u_max=u_wave, nu=cfg["nu"],
+                                       a_max=g, visc_scale=model.visc_scale, model=model)
+    return Setup(state=state, model=model, dt=dt, dt_limit=limit, t_end=cfg["t_end"],
+                 derived={"dx": dx, "h": h, "c0": eos.c0, "T_linear": T,
+                          "dt_limits": lims},
+                 reference=lambda t: A * np.cos(2 * math.pi * np.asarray(t) / T),
+                 domain=(np.array([-0.5 * dxw, -0.5 * dxw]),
+                         np.array([L + 0.5 * dxw, np.nan])))
+
+
+def surface_at_wall(result_dir) -> tuple[np.ndarray, np.ndarray, dict]:
+    """(t, y_top, config): the height of the highest fluid particle within dx of x = 0."""
+    from ..io import open_result
+    res = open_result(result_dir)
+    cfg = res.attrs["config"]
+    dx = float(res.attrs["dx"])
+    t, top = [], []
+    for i in range(res.n_frames):
+        f = res.frame(i)
+        x = f["position"][f["kind"] == Kind.FLUID]
+        t.append(f["time"])
+        top.append(float(x[x[:, 0] < dx, 1].max()))
+    return np.array(t), np.array(top), cfg
+
+
+def _lsq(t, y, w, gam):
+    """Linear least squares of y on (1, e^(−γt) cos ωt, e^(−γt) sin ωt): (coefs, SSR)."""
+    e = np.exp(-gam * t)
+    M = np.stack([np.ones_like(t), e * np.cos(w * t), e * np.sin(w * t)], axis=1)
+    c, *_ = np.linalg.lstsq(M, y, rcond=None)
+    r = y - M @ c
+    return c, float(r @ r)
+
+
+def fit_period(t: np.ndarray, y: np.ndarray, T_guess: float) -> dict:
+    """Least-squares fit of c + e^(−γt)(B cos ωt + C sin ωt): ``T`` = 2π/ω, ``gamma``,
+    ``offset`` c, ``amplitude`` √(B² + C²), ``T_zero`` (from the zero crossings of y − c:
+    twice their mean spacing) and ``n_zero`` (their number). ω and γ by a coarse grid,
+    then successive refinement (the rest is linear)."""
+    w0 = 2 * math.pi / T_guess
+    wl, wh, gl, gh = 0.8 * w0, 1.2 * w0, -0.5 * w0 / (2 * math.pi), 0.5 * w0 / (2 * math.pi)
+    best = None
+    for _ in range(12):
+        W = np.linspace(wl, wh, 41)
+        G = np.linspace(gl, gh, 21)
+        for w in W:
+            for g in G:
+                _, s = _lsq(t, y, w, g)
+                if best is None or s < best[0]:
+                    best = (s, w, g)
+        dw, dg = (wh - wl) / 8, (gh - gl) / 8
+        wl, wh, gl, gh = best[1] - dw, best[1] + dw, best[2] - dg, best[2] + dg
+    _, w, gam = best
+    c, _ = _lsq(t, y, w, gam)
+    z = y - c[0]
+    i = np.nonzero(np.sign(z[1:]) != np.sign(z[:-1]))[0]
+    tz = t[i] - z[i] * (t[i + 1] - t[i]) / (z[i + 1] - z[i])
+    T_zero = 2 * (tz[-1] - tz[0]) / (len(tz) - 1) if len(tz) >= 2 else float("nan")
+    return {"T": 2 * math.pi / w, "gamma": gam, "offset": c[0],
+            "amplitude": math.hypot(c[1], c[2]), "T_zero": T_zero, "n_zero": len(tz)}
+
+
+def _figure(out: Path, t, top, fit, T, cfg) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    k = math.pi / cfg["L"]
+    dx = cfg["d"] / cfg["nx"]
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(t, (top - fit["offset"]) * 1e3, "-", label=f"sphsim, nx = {cfg['nx']} per depth")
+    ax.plot(t, cfg["A"] * math.cos(0.5 * k * dx) * np.cos(2 * math.pi * t / T) * 1e3, "k--",
+            lw=0.8, label=f"A cos(2πt/T), linear theory T = {T:.4f} s")
+    ax.set(xlabel="t (s)", ylabel="η at x = dx/2 (mm)",
+           title=f"standing wave: surface at the wall (fitted T = {fit['T']:.4f} s)")
+    ax.legend(loc="lower left")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = out / "standing_wave.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def validate(result_dir, *, stream=None) -> list[dict]:
+    """Period and decay of the surface at the left wall against linear theory; writes
+    ``surface.csv`` and ``standing_wave.png`` into ``result_dir``; returns report rows."""
+    stream = stream or sys.stdout
+    out = Path(result_dir)
+    t, top, cfg = surface_at_wall(out)
+    T = period(g=cfg["g"], L=cfg["L"], d=cfg["d"])
+    fit = fit_period(t, top, T)
+    with open(out / "surface.csv", "w") as fcsv:
+        fcsv.write("# standing wave: top fluid particle within dx of x = 0\nt,y_top\n")
+        for row in zip(t, top):
+            fcsv.write(f"{row[0]:.6g},{row[1]:.7g}\n")
+    fig = str(_figure(out, t, top, fit, T, cfg).relative_to(out.parent))
+    err = fit["T"] / T - 1.0
+    n_per = t[-1] / T
+    decay = math.exp(-fit["gamma"] * 5 * T)
+    res = (f"nx = {cfg['nx']} per depth, h = {cfg['h_over_dx']:g} dx, c0 = {cfg['c0']:g}, "
+           f"{n_per:.1f} periods")
+    rows = [{"validation": "standing wave (first mode) vs linear theory",
+             "metric": f"period / {T:.4f} s − 1 (damped-cosine fit; zero crossings: "
+                       f"{fit['T_zero'] / T - 1:+.4f})",
+             "value": f"{err:+.4f}", "target": f"within ±{TARGET:g}",
+             "pass": bool(abs(err) <= TARGET), "resolution": res, "figure": fig},
+            {"validation": "standing wave (first mode): decay",
+             "metric": "amplitude after 5 T / initial, e^(−5γT) of the fit (fitted "
+                       f"amplitude {fit['amplitude'] * 1e3:.3f} mm)",
+             "value": f"{decay:.3f}", "target": "reported",
+             "pass": bool(np.isfinite(decay)), "resolution": res, "figure": fig}]
+    print(f"standing wave ({res}): period {fit['T']:.5f} s vs {T:.5f} s ({err:+.3%}; zero "
+          f"crossings {fit['T_zero']:.5f} s), amplitude after 5 T {decay:.3f} of the first",
+          file=stream)
+    return rows

@@ -1,0 +1,71 @@
+"""Free-surface flows with exact or linear-theory solutions, CI-sized: the elliptical drop
+(Monaghan 1994) and the first sloshing mode of a tank."""
+import io
+import math
+
+import numpy as np
+from sphsim.cases import elliptical_drop, standing_wave
+from sphsim.runner import run_case
+
+
+def test_drop_ode_reproduces_monaghans_semi_axes(monkeypatch):
+    # Monaghan (1994) quotes a = 0.51427, 1/a = 1.94452 at t = 0.0076: to their last digit
+    A, a = elliptical_drop.exact(0.0076)
+    assert abs(float(a) - 0.51427) < 5e-6
+    assert abs(1.0 / float(a) - 1.94452) < 5e-6
+    # and the exact flow conserves the area (semi-axes a and 1/a) and starts at A0
+    A0, a0 = elliptical_drop.exact(np.array([0.0]))
+    assert A0[0] == 100.0 and a0[0] == 1.0
+    # RK4 at the module's step is converged: 100x larger steps move a by < 1e-12
+    monkeypatch.setattr(elliptical_drop, "_RK4_STEP", 100 * elliptical_drop._RK4_STEP)
+    _, a_coarse = elliptical_drop.exact(0.0076)
+    assert abs(float(a_coarse) - float(a)) < 1e-12
+
+
+def test_drop_initial_particles_have_the_unit_discs_moments():
+    # the lattice is scaled so that the scored semi-axes start exact (module docstring)
+    for nx in (20, 40):
+        x, dx = elliptical_drop.disc(nx)
+        a, b = elliptical_drop.semi_axes(x, np.full(len(x), dx * dx))
+        assert abs(a * b - 1.0) < 1e-12
+        assert abs(a - b) < 1e-12   # the lattice is symmetric under x ↔ y
+        assert abs(dx * nx - 1.0) < 0.01   # the scale is a small correction
+
+
+def test_elliptical_drop_nx20_semi_axes_and_area(tmp_path):
+    out = tmp_path / "drop"
+    run_case("elliptical_drop", out, overrides={"nx": 20}, progress=False)
+    rows = elliptical_drop.validate(out, stream=io.StringIO())
+    assert len(rows) == 3 and (out / "elliptical_drop.png").exists()
+    h = elliptical_drop.history(out)
+    assert math.isclose(h["t"][-1], 0.0076, rel_tol=1e-3)
+    major, minor = h["b"][-1] / h["b_ex"][-1] - 1, h["a"][-1] / h["a_ex"][-1] - 1
+    area = h["a"][-1] * h["b"][-1] - 1
+    # the major axis within 1 % at this size
+    assert abs(major) <= 0.01
+    # area: at nx = 20, h = 3 dx = 0.15 R, the free surface's truncated kernel weakens the
+    # pressure's outward push in a layer ~h deep, and the area shrinks (−1.1 %; −0.15 % at
+    # nx = 40); 1.5 % sits between that and the errors of a broken scheme (h = 1.5 dx,
+    # whose stretched lattice the kernel no longer resolves: +5 %)
+    assert abs(area) <= 0.015
+    # the minor axis is the harder one (PySPH's example: 2.8 % at nx = 20); within the
+    # same bar as the area, from the same surface layer
+    assert abs(minor) <= 0.015
+
+
+def test_standing_wave_period_small(tmp_path):
+    # 10 particles per depth (dx = 0.05 m), one period of linear theory
+    T = standing_wave.period()
+    out = tmp_path / "wave"
+    run_case("standing_wave", out, overrides={"nx": 10, "t_end": T, "output_interval": 0.02},
+             progress=False)
+    t, top, cfg = standing_wave.surface_at_wall(out)
+    fit = standing_wave.fit_period(t, top, T)
+    # the period's sensitivity to the tank length, d ln T / d ln L = ½ (1 + 2kd/sinh 2kd)
+    # = 0.64, times a wall position uncertain by half a spacing at each end (δL/L = dx/L =
+    # 0.05): 3.2 %, the resolution limit at this size
+    k, d, L, dx = math.pi, 0.5, 1.0, 0.05
+    tol = 0.5 * (1 + 2 * k * d / math.sinh(2 * k * d)) * dx / L
+    assert abs(fit["T"] / T - 1) <= tol
+    # and it is the mode that was started, not noise about a tank at rest
+    assert 0.5 * cfg["A"] <= fit["amplitude"] <= 1.5 * cfg["A"]
