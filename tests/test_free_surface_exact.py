@@ -16,8 +16,9 @@ def test_drop_ode_reproduces_monaghans_semi_axes(monkeypatch):
     # and the exact flow conserves the area (semi-axes a and 1/a) and starts at A0
     A0, a0 = elliptical_drop.exact(np.array([0.0]))
     assert A0[0] == 100.0 and a0[0] == 1.0
-    # RK4 at the module's step is converged: 100x larger steps move a by < 1e-12
-    monkeypatch.setattr(elliptical_drop, "_RK4_STEP", 100 * elliptical_drop._RK4_STEP)
+    # RK4 at the module's step is converged: steps 10x larger move a by < 1e-12 (the
+    # error ∝ step⁴: the module's own is 1e4 times smaller still)
+    monkeypatch.setattr(elliptical_drop, "_RK4_STEP", 10 * elliptical_drop._RK4_STEP)
     _, a_coarse = elliptical_drop.exact(0.0076)
     assert abs(float(a_coarse) - float(a)) < 1e-12
 
@@ -59,8 +60,9 @@ def test_standing_wave_period_small(tmp_path):
     out = tmp_path / "wave"
     run_case("standing_wave", out, overrides={"nx": 10, "t_end": T, "output_interval": 0.02},
              progress=False)
-    t, top, cfg = standing_wave.surface_at_wall(out)
-    fit = standing_wave.fit_period(t, top, T)
+    srf = standing_wave.surface(out)
+    cfg = srf["cfg"]
+    fit = standing_wave.fit_period(srf["t"], srf["mode"], T)
     # the period's sensitivity to the tank length, d ln T / d ln L = ½ (1 + 2kd/sinh 2kd)
     # = 0.64, times a wall position uncertain by half a spacing at each end (δL/L = dx/L =
     # 0.05): 3.2 %, the resolution limit at this size

@@ -29,6 +29,33 @@ compressible drop also changes its area by the change in its mean density,
 Δ⟨p⟩/(ρ0 c0²), as its pressure falls from P(0) = 5000 to P(0.0076) = 1222 (⟨p⟩ = P/2):
 1889/c0², 0.096 % at c0 = 1400, the whole of a 0.1 % area budget. c0 = 2800 (Mach 0.05)
 brings that to 0.024 %, a quarter of it; the cost is twice the steps.
+
+Smoothing length, h = 3 dx (Wendland C2). The flow is a pure strain: it carries the
+initial lattice into one of spacing a dx along x and dx/a along y, 1.94 dx at the end,
+and the kernel sums must resolve that stretched lattice. The moment Σ_b V_b y_ba ∂_y w_ab
+(−1 exactly in the continuum; it scales the discrete divergence and pressure gradient) on
+it, with h/dx = 1.5, 2, 2.5, 3: 32 %, 2.7 %, 2.8 %, 0.3 % off, against 0.3 % on the
+unstretched lattice at h = 1.5 dx; h ≥ 1.5 × 1.94 dx is the same resolution of the
+stretched spacing. Measured (t = 0.0076; major, minor, area errors): h = 1.5 dx, nx = 20:
++0.41, +4.6, +5.0 %; h = 2 dx: nx = 20 +0.03, +0.74, +0.77 %, nx = 40 +0.10, +1.08,
++1.18 % — an error set by the stretch, h/dx fixed, that does not fall with nx.
+
+δ-SPH (``molteni``, δ = 0.1; without gravity ``fourtakas`` is the same term): without it
+the particle pressures are noise — at nx = 40 the lowest −1.1e5 against the exact
+centre pressure 1347 at t = 0.0072, inside as at the surface — and with it −5.1e3, the
+interior's mean within 2 % of exact; the semi-axes, averages over the whole drop, barely
+see that noise (nx = 40 without δ-SPH: −0.19, +0.12, −0.08 %).
+No viscosity (``alpha`` = 0): the exact velocity is linear, so a viscous force vanishes
+on it (∇²u = 0) and only adds a spurious traction where the kernel is truncated, at the
+surface. No particle shifting: the Fickian shift (:mod:`sphsim.shifting`) drives particles
+down the concentration gradient, which at a free surface points out of the fluid, so
+the surface would diffuse outward (the shift's normal component would have to be removed
+there).
+
+Free surface: where the kernel is truncated, within ~h of the surface, the symmetric
+pressure force −Σ m_b (p_a/ρ_a² + p_b/ρ_b²) ∇w pushes the fluid outward less than −∇p/ρ
+does, so the drop lags the exact one on both axes and its area shrinks, by an amount that
+falls with h = 3 dx: area −1.07 % at nx = 20, −0.145 % at nx = 40.
 """
 from __future__ import annotations
 
@@ -66,7 +93,7 @@ VALIDATIONS = {"elliptical_drop_nx20": {"nx": 20}, "elliptical_drop": {"nx": 40}
                "elliptical_drop_nx80": {"nx": 80}}
 TARGETS = {"major": 0.003, "minor": 0.010, "area": 0.001}
 
-_RK4_STEP = 1e-8   # s × A0 (RK4's error ∝ (A δt)⁴: 1e-8 × 100 = 1e-6 per step, ~1e-24)
+_RK4_STEP = 1e-4   # A δt per RK4 step: its error ∝ (A δt)⁴, a converged to ~1e-16
 
 
 def _rhs(A, a):
@@ -76,16 +103,17 @@ def _rhs(A, a):
 
 def exact(t, *, A0: float = 100.0):
     """(A(t), a(t)) of Monaghan's ODE by RK4 from A(0) = A0, a(0) = 1; ``t`` a scalar or an
-    array of times ≥ 0 (any order). Semi-axes: a R along x, R/a along y."""
+    array of times ≥ 0 (any order). Semi-axes: a R along x, R/a along y. A falls
+    monotonically (a < 1), so a step of _RK4_STEP / A at an interval's start holds
+    A δt ≤ _RK4_STEP over it; the steps number ln(1/a) / _RK4_STEP in all."""
     t = np.asarray(t, dtype=float)
-    order = np.argsort(t.ravel())
+    flat = t.ravel()
     A_out = np.empty(t.size)
     a_out = np.empty(t.size)
     A, a, now = float(A0), 1.0, 0.0
-    hmax = _RK4_STEP * 100.0 / A0
-    for i in order:
-        ti = float(t.ravel()[i])
-        n = int(math.ceil((ti - now) / hmax - 1e-9))
+    for i in np.argsort(flat):
+        ti = float(flat[i])
+        n = int(math.ceil((ti - now) * A / _RK4_STEP - 1e-9))
         if n > 0:
             h = (ti - now) / n
             for _ in range(n):

@@ -29,12 +29,15 @@ Viscosity: water's, ν = 1e-6 (its own damping, 2νk² = 2e-5 /s, is nil over th
 δ-SPH ``fourtakas`` (δ = 0.1), as in the hydrostatic tank: it leaves the hydrostatic part
 alone and damps the acoustic noise. Walls: Adami et al. (2012), as the hydrostatic tank.
 
-Measurement (:func:`surface_at_wall`, :func:`fit_period`): the elevation at the left
-wall is the height of the highest fluid particle within dx of it (the first lattice
-column), every output frame; the period is that of a least-squares fit of
-c + e^(−γt)(B cos ωt + C sin ωt) over the run (the offset c is the column's mean top),
-cross-checked by the mean spacing of the zero crossings of η − c; the decay is e^(−γ 5T),
-the amplitude after five periods relative to the first.
+Measurement (:func:`surface`, :func:`fit_period`): the particles at the top of each
+lattice column at t = 0 mark the surface; the elevation at the left wall is the first
+mode's, (2/N) Σ_i y_i cos(k x_i(0)) over the N markers (the mean level and the higher
+modes drop out), every output frame. The period is that of a least-squares fit of
+c + e^(−γt)(B cos ωt + C sin ωt) over the run, cross-checked by the mean spacing of the
+zero crossings of η − c; the decay is e^(−γ 5T), the amplitude after five periods
+relative to the first. The height of the single marker at the wall is fitted too: it is
+the surface at the contact line, where the wall's extrapolated pressure acts (below), and
+its period differs.
 """
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import Param
+from ..config import ConfigError, Param
 from ..eos import Tait
 from ..model import WCSPH
 from ..state import Kind, ParticleState
@@ -90,6 +93,9 @@ def initial_pressure(x: np.ndarray, *, rho0, g, d, A, L) -> np.ndarray:
 def build(cfg: dict) -> Setup:
     check_kernel_range(cfg, 2)
     L, d, A, g, rho0 = cfg["L"], cfg["d"], cfg["A"], cfg["g"], cfg["rho0"]
+    if not A < 0.5 * d:
+        raise ConfigError(f"amplitude A = {A:g} m must be below half the depth d = {d:g} m "
+                          "(a small-amplitude wave; the lattice is stretched by 1 ± A/d)")
     dx = d / cfg["nx"]
     h = cfg["h_over_dx"] * dx
     eos = Tait(rho0=rho0, c0=cfg["c0"], xi=cfg["tait_xi"], C=cfg["tait_C"])
@@ -122,19 +128,34 @@ def build(cfg: dict) -> Setup:
                          np.array([L + 0.5 * dxw, np.nan])))
 
 
-def surface_at_wall(result_dir) -> tuple[np.ndarray, np.ndarray, dict]:
-    """(t, y_top, config): the height of the highest fluid particle within dx of x = 0."""
+def surface(result_dir) -> dict:
+    """The free surface of every frame of a result, followed by its particles: the top
+    particle of each lattice column at t = 0 is a marker (it stays on the surface). Returns
+    arrays ``t``, ``wall`` (the height of the marker of the column next to x = 0),
+    ``mode`` (the first mode's elevation at x = 0, (2/N) Σ_i y_i cos(k x_i(0)) over the N
+    markers: the constant level drops out, Σ cos(k x_i) = 0 for cell-centred columns, and
+    so do the other modes cos(nkx), n ≠ 1), and ``cfg``."""
     from ..io import open_result
     res = open_result(result_dir)
     cfg = res.attrs["config"]
     dx = float(res.attrs["dx"])
-    t, top = [], []
+    f0 = res.frame(0)
+    x0 = f0["position"]
+    fluid = np.nonzero(f0["kind"] == Kind.FLUID)[0]
+    col = np.floor(x0[fluid, 0] / dx).astype(int)
+    order = np.lexsort((x0[fluid, 1], col))           # by column, then height
+    last = np.r_[col[order][1:] != col[order][:-1], True]
+    markers = fluid[order[last]]                      # the top particle of each column
+    markers = markers[np.argsort(x0[markers, 0])]
+    wcos = 2.0 / len(markers) * np.cos(math.pi / cfg["L"] * x0[markers, 0])
+    t, wall, mode = [], [], []
     for i in range(res.n_frames):
         f = res.frame(i)
-        x = f["position"][f["kind"] == Kind.FLUID]
+        y = f["position"][markers, 1]
         t.append(f["time"])
-        top.append(float(x[x[:, 0] < dx, 1].max()))
-    return np.array(t), np.array(top), cfg
+        wall.append(y[0])
+        mode.append(wcos @ y)
+    return {"t": np.array(t), "wall": np.array(wall), "mode": np.array(mode), "cfg": cfg}
 
 
 def _lsq(t, y, w, gam):
@@ -174,19 +195,21 @@ def fit_period(t: np.ndarray, y: np.ndarray, T_guess: float) -> dict:
             "amplitude": math.hypot(c[1], c[2]), "T_zero": T_zero, "n_zero": len(tz)}
 
 
-def _figure(out: Path, t, top, fit, T, cfg) -> Path:
+def _figure(out: Path, srf: dict, fit: dict, T: float) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    k = math.pi / cfg["L"]
-    dx = cfg["d"] / cfg["nx"]
+    cfg, t = srf["cfg"], srf["t"]
     fig, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(t, (top - fit["offset"]) * 1e3, "-", label=f"sphsim, nx = {cfg['nx']} per depth")
-    ax.plot(t, cfg["A"] * math.cos(0.5 * k * dx) * np.cos(2 * math.pi * t / T) * 1e3, "k--",
-            lw=0.8, label=f"A cos(2πt/T), linear theory T = {T:.4f} s")
-    ax.set(xlabel="t (s)", ylabel="η at x = dx/2 (mm)",
-           title=f"standing wave: surface at the wall (fitted T = {fit['T']:.4f} s)")
-    ax.legend(loc="lower left")
+    ax.plot(t, (srf["mode"] - fit["mode"]["offset"]) * 1e3, "-",
+            label=f"sphsim, first mode at x = 0 (nx = {cfg['nx']} per depth)")
+    ax.plot(t, (srf["wall"] - fit["wall"]["offset"]) * 1e3, "-", lw=0.8, alpha=0.7,
+            label="sphsim, the surface particle at the wall")
+    ax.plot(t, cfg["A"] * np.cos(2 * math.pi * t / T) * 1e3, "k--", lw=0.8,
+            label=f"A cos(2πt/T), linear theory T = {T:.4f} s")
+    ax.set(xlabel="t (s)", ylabel="η at x = 0 (mm)",
+           title=f"standing wave: surface at the wall (fitted T = {fit['mode']['T']:.4f} s)")
+    ax.legend(loc="lower left", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     path = out / "standing_wave.png"
@@ -200,30 +223,34 @@ def validate(result_dir, *, stream=None) -> list[dict]:
     ``surface.csv`` and ``standing_wave.png`` into ``result_dir``; returns report rows."""
     stream = stream or sys.stdout
     out = Path(result_dir)
-    t, top, cfg = surface_at_wall(out)
+    srf = surface(out)
+    cfg, t = srf["cfg"], srf["t"]
     T = period(g=cfg["g"], L=cfg["L"], d=cfg["d"])
-    fit = fit_period(t, top, T)
+    fit = {k: fit_period(t, srf[k], T) for k in ("mode", "wall")}
     with open(out / "surface.csv", "w") as fcsv:
-        fcsv.write("# standing wave: top fluid particle within dx of x = 0\nt,y_top\n")
-        for row in zip(t, top):
-            fcsv.write(f"{row[0]:.6g},{row[1]:.7g}\n")
-    fig = str(_figure(out, t, top, fit, T, cfg).relative_to(out.parent))
-    err = fit["T"] / T - 1.0
-    n_per = t[-1] / T
-    decay = math.exp(-fit["gamma"] * 5 * T)
+        fcsv.write("# standing wave at x = 0: first-mode elevation of the surface markers "
+                   "and the height of the marker at the wall\nt,mode,wall\n")
+        for row in zip(t, srf["mode"], srf["wall"]):
+            fcsv.write(",".join(f"{v:.7g}" for v in row) + "\n")
+    fig = str(_figure(out, srf, fit, T).relative_to(out.parent))
+    f = fit["mode"]
+    err = f["T"] / T - 1.0
+    err_w = fit["wall"]["T"] / T - 1.0
+    decay = math.exp(-f["gamma"] * 5 * T)
     res = (f"nx = {cfg['nx']} per depth, h = {cfg['h_over_dx']:g} dx, c0 = {cfg['c0']:g}, "
-           f"{n_per:.1f} periods")
+           f"{t[-1] / T:.1f} periods")
     rows = [{"validation": "standing wave (first mode) vs linear theory",
-             "metric": f"period / {T:.4f} s − 1 (damped-cosine fit; zero crossings: "
-                       f"{fit['T_zero'] / T - 1:+.4f})",
+             "metric": f"period / {T:.4f} s − 1, first mode at x = 0, damped-cosine fit "
+                       f"(its zero crossings: {f['T_zero'] / T - 1:+.4f}; the wall "
+                       f"particle's fit: {err_w:+.4f})",
              "value": f"{err:+.4f}", "target": f"within ±{TARGET:g}",
              "pass": bool(abs(err) <= TARGET), "resolution": res, "figure": fig},
             {"validation": "standing wave (first mode): decay",
              "metric": "amplitude after 5 T / initial, e^(−5γT) of the fit (fitted "
-                       f"amplitude {fit['amplitude'] * 1e3:.3f} mm)",
+                       f"amplitude {f['amplitude'] * 1e3:.3f} mm)",
              "value": f"{decay:.3f}", "target": "reported",
              "pass": bool(np.isfinite(decay)), "resolution": res, "figure": fig}]
-    print(f"standing wave ({res}): period {fit['T']:.5f} s vs {T:.5f} s ({err:+.3%}; zero "
-          f"crossings {fit['T_zero']:.5f} s), amplitude after 5 T {decay:.3f} of the first",
-          file=stream)
+    print(f"standing wave ({res}): period {f['T']:.5f} s vs {T:.5f} s ({err:+.3%}; zero "
+          f"crossings {f['T_zero']:.5f} s; the wall particle {err_w:+.3%}), amplitude "
+          f"after 5 T {decay:.3f} of the first", file=stream)
     return rows
