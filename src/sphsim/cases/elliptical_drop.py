@@ -219,9 +219,9 @@ def _figure(out: Path, hist: dict) -> Path:
     th = np.linspace(0, 2 * math.pi, 400)
     ae = hist["a_ex"][-1]
     ax0.plot(ae * np.cos(th), np.sin(th) / ae, "k-", lw=0.8, label="exact ellipse")
-    ax0.set(aspect="equal", xlabel="x", ylabel="y",
+    ax0.set(aspect="equal", xlabel="x", ylabel="y", xlim=(-1.3, 1.3),
             title=f"t = {f['time']:.4g} s, nx = {cfg['nx']}")
-    ax0.legend(loc="upper right")
+    ax0.legend(loc="upper right", fontsize=8)
     t = hist["t"] * 1e3
     ax1.plot(t, hist["b"], "-", c="tab:blue", label="sphsim, along y (major)")
     ax1.plot(t, hist["a"], "-", c="tab:orange", label="sphsim, along x (minor)")

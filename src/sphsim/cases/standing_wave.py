@@ -28,6 +28,12 @@ the period, O((kA)²), is about 1e-4: linear theory is the reference to well und
 Viscosity: water's, ν = 1e-6 (its own damping, 2νk² = 2e-5 /s, is nil over the run).
 δ-SPH ``fourtakas`` (δ = 0.1), as in the hydrostatic tank: it leaves the hydrostatic part
 alone and damps the acoustic noise. Walls: Adami et al. (2012), as the hydrostatic tank.
+Their pressure is extrapolated from the fluid with the hydrostatic term, so the dry wall
+particles just above the water line get a negative pressure, −ρ0 g times their height
+above the fluid they see (−25 … −150 Pa one and two spacings up at nx = 40, against
+ρ0 g dx = 123 Pa): a suction on the contact line that the real wall, with p = 0 above the
+water, does not exert — it is what makes the wall marker's height less smooth than the
+first mode's.
 
 Measurement (:func:`surface`, :func:`fit_period`): the particles at the top of each
 lattice column at t = 0 mark the surface; the elevation at the left wall is the first
