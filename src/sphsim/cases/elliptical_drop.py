@@ -1,4 +1,4 @@
-"""elliptical_drop: a circular drop stretched into an ellipse by its own inertia (Monaghan 1994).
+"""elliptical_drop: a circular drop stretched into an ellipse by its inertia (Monaghan 1994).
 
 A drop of radius R = 1 and density ρ0 = 1, no gravity, no walls, starts with the velocity
 u = −A0 x, v = A0 y (A0 = 100) and the pressure of that flow. Exact (Monaghan 1994,
@@ -19,7 +19,7 @@ moment ⟨r²⟩ = R²/2 exactly: the lattice points inside a circle have, by th
 the circle cuts the lattice, an area and second moments off by up to 0.6 % (nx = 20), an
 error of the initial condition in the very quantity scored, and erratic in nx. Volumes
 are the lattice cell (dx s)², masses ρ (dx s)², the density that of the exact pressure
-through the Tait law (ξ = 7, C = −1: p = 0 at the free surface): the drop starts in the
+through the Tait law (§5; ξ = 7, C = −1: p = 0 at the free surface): the drop starts in the
 exact state, not at rest in pressure (which would leave the fluid unconfined for the first
 acoustic time R/c0, some 10 % of the run).
 

@@ -1,7 +1,7 @@
 """standing_wave: the first sloshing mode of a tank, against linear wave theory.
 
 A tank of length L = 1 with walls on the sides and the bottom, water of depth d = 0.5
-(ρ0 = 1000, g = 9.81 in −y), free top; Tait ξ = 7, C = −1 (p = 0 at the free surface).
+(ρ0 = 1000, g = 9.81 in −y), free top; Tait (§5) ξ = 7, C = −1 (p = 0 at the free surface).
 The first mode, k = π/L, amplitude A = 0.01 (kA = 0.031):
 
     η = A cos(kx) cos(ωt),   ω² = g k tanh(k d)   (T = 2π/ω = 1.1818 s for the defaults).
