@@ -52,10 +52,24 @@ down the concentration gradient, which at a free surface points out of the fluid
 the surface would diffuse outward (the shift's normal component would have to be removed
 there).
 
-Free surface: where the kernel is truncated, within ~h of the surface, the symmetric
-pressure force −Σ m_b (p_a/ρ_a² + p_b/ρ_b²) ∇w pushes the fluid outward less than −∇p/ρ
-does, so the drop lags the exact one on both axes and its area shrinks, by an amount that
-falls with h = 3 dx: area −1.07 % at nx = 20, −0.145 % at nx = 40.
+Accuracy at t = 0.0076 (these defaults; errors of the semi-axes along y and x and of
+the area πab; wall time on a shared 2-core machine under heavy load):
+
+    nx    particles   major     minor     area
+    20      1,264     −0.215 %  −0.853 %  −1.067 %
+    40      5,024     −0.039 %  −0.105 %  −0.145 %
+    80     20,108     +0.004 %  +0.102 %  +0.106 %
+
+Two errors of opposite sign. Where the kernel is truncated, within ~h of the surface, the
+symmetric pressure force −Σ m_b (p_a/ρ_a² + p_b/ρ_b²) ∇w pushes the fluid outward less
+than −∇p/ρ does, so the drop lags the exact one on both axes and its area shrinks; that
+falls with h = 3 dx and dominates at nx = 20 and 40. The stretched lattice's error (its
+moment 0.3 % off at h = 3 dx) is fixed by h/dx, not by nx, and makes the drop too wide
+(as at h = 2 dx, above, 10 times larger): what remains at nx = 80, with the
+compressibility's +0.024 %. Going below it would take h/dx growing with nx, a kernel
+gradient correction, or shifting with its normal component removed at the surface.
+PySPH 1.0b2's own example, measured the same way, misses the minor axis by 2.8, 2.6 and
+2.3 % at nx = 20, 40 and 80.
 """
 from __future__ import annotations
 
