@@ -35,6 +35,15 @@ above the fluid they see (−25 … −150 Pa one and two spacings up at nx = 40
 water, does not exert — it is what makes the wall marker's height less smooth than the
 first mode's.
 
+Measured (first mode at x = 0, fitted period against linear theory; these defaults):
+nx = 40 per depth over five periods, −0.91 % (zero crossings −0.92 %; the wall marker
+−0.83 %), the amplitude after five periods 0.74 of the first; over the first two
+periods, nx = 10, 20, 40: −0.33, −1.09, −0.67 %. The wave runs fast by about 1 %, an
+error that does not fall with dx over this range, whose cause is not located here: the
+compressibility (+0.04 %) and the amplitude (O((kA)²) ≈ 1e-4) are too small, and a
+shorter effective tank would do it (d ln T / d ln L = 0.64: 1.4 % shorter, about one
+spacing); the contact-line suction above is a candidate.
+
 Measurement (:func:`surface`, :func:`fit_period`): the particles at the top of each
 lattice column at t = 0 mark the surface; the elevation at the left wall is the first
 mode's, (2/N) Σ_i y_i cos(k x_i(0)) over the N markers (the mean level and the higher
