@@ -20,7 +20,7 @@ import numpy as np
 # small sizes: every case in seconds, with walls, free surfaces and periodic axes all seen
 SMALL = {"cavity": 20, "poiseuille": 10, "couette": 10, "hydrostatic": 12,
          "taylor_green": 16, "dam_break": 12, "hydrostatic3d": 6, "dam_break3d": 6,
-         "cavity3d": 8, "taylor_green3d": 8}
+         "cavity3d": 8, "taylor_green3d": 8, "elliptical_drop": 10, "standing_wave": 10}
 
 
 def digest(case: str, steps: int, threads: int, nx: int | None = None) -> str:

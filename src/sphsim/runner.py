@@ -111,13 +111,24 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
                           f"by the {setup.dt_limit} limit, to t_end = {setup.t_end:g} s); "
                           f"more than {MAX_STEPS:.0e}: check the parameters, or give --steps")
     writer = ResultWriter(Path(out_dir), case=mod.name, dim=setup.state.dim,
-                          dx=setup.model.dx, h=setup.model.h, config=cfg, overwrite=overwrite)
+                          dx=setup.model.dx, h=setup.model.h, config=_recorded(cfg, setup),
+                          overwrite=overwrite)
     meta = _checkpoint_meta(mod, cfg, setup.dt, setup.t_end, steps)
     return _drive(mod, cfg, setup, writer, meta, Path(out_dir), steps=steps,
                   progress=progress, progress_seconds=progress_seconds, stream=stream,
                   checkpoint_every=checkpoint_every, checkpoint_seconds=checkpoint_seconds,
                   on_blowup=on_blowup, check_every=check_every, header=True,
                   max_density_deviation=max_density_deviation, threads=threads)
+
+
+def _recorded(cfg: dict, setup) -> dict:
+    """The configuration a result records: ``cfg`` with each automatic default (a
+    parameter left ``None``) replaced by the value derived for it."""
+    out = dict(cfg)
+    for key, (value, _) in setup.derived.get("auto", {}).items():
+        if key in out and out[key] is None:
+            out[key] = value
+    return out
 
 
 def _end_time(t_end) -> float:
