@@ -43,8 +43,19 @@ def _case_help(name: str) -> int:
     return 0
 
 
+def _driver():
+    """The runner module's run_case / resume_case, or the distributed driver's when this
+    process is one of several MPI ranks (:mod:`sphsim.parallel`)."""
+    from . import parallel
+    if parallel.world() is not None:
+        from .parallel import driver
+        return driver
+    from . import runner
+    return runner
+
+
 def _cmd_run(args) -> int:
-    from .runner import run_case
+    run_case = _driver().run_case
     if args.help:
         return _case_help(args.case)
     if args.out is None:
@@ -95,7 +106,7 @@ def _exit_code(sim) -> int:
 
 
 def _cmd_resume(args) -> int:
-    from .runner import resume_case
+    resume_case = _driver().resume_case
     if args.steps is not None and args.t_end is not None:
         raise ConfigError("give --t-end or --steps, not both")
     sim = resume_case(args.dir, steps=args.steps, t_end=args.t_end, progress=not args.quiet,
@@ -261,7 +272,9 @@ def main(argv=None) -> int:
                "validate": _cmd_validate, "resume": _cmd_resume}
         return cmd[args.command](args)
     except (ConfigError, OutputError) as e:
-        print(f"sphsim: error: {e}", file=sys.stderr)
+        from .parallel import is_root
+        if is_root():   # (under MPI every rank raises it alike: one line, from rank 0)
+            print(f"sphsim: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("sphsim: interrupted", file=sys.stderr)

@@ -221,11 +221,19 @@ def _grid(x: np.ndarray, radius: float, L: np.ndarray, sub: int = 1):
     at most ``sub`` cells apart along every axis.
     """
     n, d = x.shape
+    xmin, xmax = _bounds(x) if n else (np.zeros(d), np.ones(d))
+    return grid_for_bounds(xmin, xmax, n, radius, L, sub)
+
+
+def grid_for_bounds(xmin, xmax, n: int, radius: float, L: np.ndarray, sub: int = 1):
+    """The cell grid of :func:`_grid` for positions with per-axis bounds ``xmin``, ``xmax``
+    (d,) and ``n`` particles in all: what a search over the union of several processes'
+    particles uses (:mod:`sphsim.parallel`), from their reduced bounds and count."""
+    d = L.shape[0]
     periodic = L > 0
     if np.any(periodic & (L < 2 * radius)):
         raise ValueError(f"periodic box {L[periodic]} shorter than twice the search radius "
                          f"{radius:g}: pairs would have several images")
-    xmin, xmax = _bounds(x) if n else (np.zeros(d), np.ones(d))
     # Non-finite positions (a run blowing up inside a step, before its health check sees
     # it) are binned into edge cells rather than sizing the grid: the search stays defined
     # and the check after the step reports the blow-up.

@@ -1,0 +1,358 @@
+"""The distributed driver: ``sphsim run`` / ``resume`` over MPI ranks, one result per run.
+
+Every rank builds the case (or reads the checkpoint), keeps the particles of its subdomain
+(:class:`~sphsim.parallel.domain.Domain`) and steps them (:mod:`.model`). Rank 0 alone
+writes: at each frame and checkpoint it gathers the owned particles of all ranks into the
+single-process layout (rows in single-process order, ``extra['id']`` once reordered) and
+calls the writers of :mod:`sphsim.io`, so ``result.h5`` / ``result.xdmf`` and
+``checkpoint.h5`` are exactly what one process writes, and a checkpoint of N ranks resumes
+on M. Decisions that must agree on every rank are taken collectively: the Verlet rebuild
+(max), δt-limiting |u|max (max), the health check (the first problem in single-process
+order over all ranks), a stop criterion (evaluated on rank 0 over the gathered state and
+broadcast), wall-clock schedules (rank 0's clock, broadcast), an interrupt (any rank's).
+
+A Python exception on one rank that the others cannot see (anything but the configuration
+and output errors, which every rank raises alike) aborts the whole job with MPI_Abort after
+printing its traceback, so a failed rank ends the run within seconds instead of leaving the
+others waiting; the last checkpoint resumes.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time as _time
+import traceback
+from pathlib import Path
+
+import numpy as np
+
+from .. import runner as _runner
+from ..config import ConfigError
+from ..io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
+from ..monitors import HealthCheck, scan
+from ..shifting import Shifting
+from ..simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter, Simulation
+from . import world
+from .domain import FRAME_FIELDS, Domain
+from .model import DistributedVerlet, distribute
+
+__all__ = ["run_case", "resume_case"]
+
+
+def _collective(comm, fn):
+    """Run ``fn()`` on rank 0; its result, or its ConfigError / OutputError, on every rank."""
+    res = err = None
+    if comm.Get_rank() == 0:
+        try:
+            res = fn()
+        except (ConfigError, OutputError) as e:
+            err = (type(e).__name__, str(e))
+    err = comm.bcast(err, root=0)
+    if err is not None:
+        raise (ConfigError if err[0] == "ConfigError" else OutputError)(err[1])
+    return res
+
+
+class _RootSchedule:
+    """A wall-clock schedule decided by rank 0's clock (ranks' clocks differ)."""
+
+    def __init__(self, comm, schedule):
+        self.comm, self.schedule = comm, schedule
+
+    def due(self, sim) -> bool:
+        return self.comm.bcast(self.schedule.due(sim) if self.comm.Get_rank() == 0 else None,
+                               root=0)
+
+
+class _View:
+    """What a stop criterion sees on rank 0: the gathered state and the run's schedule."""
+
+    def __init__(self, sim, state):
+        self.state, self.dt, self.t_end, self.steps = state, sim.dt, sim.t_end, sim.steps
+        self.model = sim.model
+
+
+class DistributedHealth:
+    """:class:`~sphsim.monitors.HealthCheck` over the ranks: each scans its owned fluid, the
+    first problem in single-process order (kind, then row) is the one reported, on every
+    rank alike; the last good state is a snapshot of the owned particles."""
+
+    def __init__(self, dom, health: HealthCheck):
+        self.dom, self.h = dom, health
+        self.last_good = None
+
+    @property
+    def problem(self):
+        return self.h.problem
+
+    def start(self, st) -> None:
+        self.last_good = self.dom.snapshot()
+
+    def __call__(self, sim):
+        dom, h = self.dom, self.h
+        st = sim.state
+        lo, hi = h._bounds(st.dim)
+        code, a, c, value = scan(st.x, st.u, st.rho, dom.nof, h.rho0, h.max_dev, lo, hi)
+        row = int(dom.row[a]) if code else -1
+        gid = (int(st.extra["id"][a]) if "id" in st.extra else row) if code else -1
+        found = [f for f in dom.comm.allgather((int(code), row, gid, int(c), float(value)))
+                 if f[0]]
+        if not found:
+            self.last_good = dom.snapshot()
+            return None
+        code, _, gid, c, value = min(found)
+
+        class _Stamp:
+            step, time, extra = st.step, st.time, {}
+        msg = h.describe(_Stamp, code, gid, c, value)
+        if h.action == "warn" and code != 1:
+            if code not in h._warned:
+                h._warned.add(code)
+                if dom.rank == 0:
+                    print(f"sphsim: warning: {msg}", file=h.stream)
+            return None
+        h.problem = msg
+        return f"blow-up: {msg}"
+
+
+class DistributedSimulation(Simulation):
+    """:class:`~sphsim.simulation.Simulation` over ranks: the same loop, with the interrupt
+    decided collectively, and the fluid reordered in single-process order."""
+
+    def run(self, *, final_write: bool = True) -> str:
+        from mpi4py import MPI
+        comm = self.model.dom.comm
+        st = self.state
+        self.integrator.initialize(st)
+        if self.writers and self._last_written_step != st.step:
+            self.write_now()
+        reason = self._finished()
+        interrupted = []
+        old = None
+        if threading.current_thread() is threading.main_thread():
+            old = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
+        try:
+            while reason is None:
+                t0 = _time.perf_counter()
+                self.integrator.step(st, self.dt)
+                self.wall_time_stepping += _time.perf_counter() - t0
+                self.steps_taken += 1
+                if self.reorder_every and st.step % self.reorder_every == 0:
+                    t0 = _time.perf_counter()
+                    self.reorder()
+                    self.wall_time_stepping += _time.perf_counter() - t0
+                for e in self.callbacks:
+                    if e.schedule.due(self):
+                        r = e.fn(self)
+                        if isinstance(r, str):
+                            reason = r
+                            break
+                if comm.allreduce(bool(interrupted), op=MPI.LOR) and reason is None:
+                    reason = "interrupted"
+                reason = reason or self._finished()
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
+        self.stop_reason = reason
+        if final_write and self.writers and self._last_written_step != st.step:
+            self.write_now()
+        return reason
+
+    def reorder(self) -> None:
+        self.model.dom.reorder()
+        self.model.update_neighbors(self.state, force=True)
+
+    @property
+    def particle_steps_per_second(self) -> float:
+        if self.wall_time_stepping <= 0:
+            return 0.0
+        return self.model.dom.N * self.steps_taken / self.wall_time_stepping
+
+
+def run_case(case: str, out_dir, *, config_file=None, overrides: dict | None = None,
+             steps: int | None = None, t_end: float | None = None, overwrite: bool = False,
+             progress: bool = True, progress_seconds: float = 5.0, stream=None,
+             checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
+             on_blowup: str = "stop", check_every: int = 1,
+             max_density_deviation: float = 0.10, threads="auto", comm=None):
+    """:func:`sphsim.runner.run_case` over the ranks of ``comm`` (default COMM_WORLD)."""
+    comm = comm or world()
+    mod, cfg = _runner.configure(case, config_file=config_file, overrides=overrides)
+    if t_end is not None:
+        cfg["t_end"] = _runner._end_time(t_end)
+    if steps is not None and steps < 0:
+        raise ConfigError(f"--steps must be ≥ 0, got {steps}")
+    setup = mod.build(cfg)
+    _runner._check_setup(setup, case)
+    planned = setup.t_end / setup.dt if steps is None else steps
+    if planned > _runner.MAX_STEPS:
+        raise ConfigError(f"this run would take {planned:.3g} steps; more than "
+                          f"{_runner.MAX_STEPS:.0e}: check the parameters, or give --steps")
+    writer = _collective(comm, lambda: ResultWriter(
+        Path(out_dir), case=case, dim=setup.state.dim, dx=setup.model.dx, h=setup.model.h,
+        config=cfg, overwrite=overwrite))
+    meta = _runner._checkpoint_meta(case, cfg, setup.dt, setup.t_end, steps)
+    return _guarded(comm, lambda: _drive(
+        comm, cfg, setup, writer, meta, Path(out_dir), steps=steps, progress=progress,
+        progress_seconds=progress_seconds, stream=stream, checkpoint_every=checkpoint_every,
+        checkpoint_seconds=checkpoint_seconds, on_blowup=on_blowup, check_every=check_every,
+        header=True, max_density_deviation=max_density_deviation, threads=threads))
+
+
+def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None,
+                progress: bool = True, progress_seconds: float = 5.0, stream=None,
+                checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
+                on_blowup: str = "stop", check_every: int = 1,
+                max_density_deviation: float = 0.10, threads="auto", comm=None):
+    """:func:`sphsim.runner.resume_case` over the ranks of ``comm`` (any number of ranks,
+    whatever number wrote the checkpoint)."""
+    comm = comm or world()
+    out = Path(out_dir)
+    stream = stream or sys.stderr
+    state, meta, _ = read_checkpoint(out)
+    try:
+        case = str(meta["case"])
+        mod = _runner._cases.get(case)
+        cfg = _runner.resolve(mod.PARAMS, {k: v for k, v in meta["config"].items()})
+        dt = float(meta["dt"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise OutputError(f"checkpoint in '{out}' has damaged metadata ({e})") from None
+    if t_end is not None:
+        cfg["t_end"] = _runner._end_time(t_end)
+    setup = mod.build(cfg)
+    if state.n != setup.state.n or state.n_fluid != setup.state.n_fluid:
+        raise OutputError(f"checkpoint in '{out}' does not match its case's particle set")
+    setup.state, setup.dt, setup.t_end = state, dt, cfg["t_end"]
+    if steps is None and t_end is None:
+        steps = meta.get("steps")
+
+    def reopen():
+        w = ResultWriter.resume(out)
+        w.truncate_after_step(state.step)
+        return w
+
+    writer = _collective(comm, reopen)
+    meta = _runner._checkpoint_meta(case, cfg, dt, setup.t_end, steps)
+    if progress and comm.Get_rank() == 0:
+        print(f"sphsim: resuming {case} in {out} at step {state.step}, t = {state.time:.6g} "
+              f"on {comm.Get_size()} ranks", file=stream)
+    return _guarded(comm, lambda: _drive(
+        comm, cfg, setup, writer, meta, out, steps=steps, progress=progress,
+        progress_seconds=progress_seconds, stream=stream, checkpoint_every=checkpoint_every,
+        checkpoint_seconds=checkpoint_seconds, on_blowup=on_blowup, check_every=check_every,
+        header=False, max_density_deviation=max_density_deviation, threads=threads))
+
+
+def _guarded(comm, fn):
+    """``fn()``; an exception other than the collective ConfigError / OutputError aborts
+    the job (the other ranks would wait for this one forever)."""
+    try:
+        return fn()
+    except (ConfigError, OutputError, KeyboardInterrupt):
+        raise
+    except BaseException:
+        traceback.print_exc()
+        print(f"sphsim: error: rank {comm.Get_rank()} failed; aborting all ranks (resume "
+              "from the last checkpoint)", file=sys.stderr, flush=True)
+        comm.Abort(1)
+        raise
+
+
+def _drive(comm, cfg, setup, writer, meta, out, *, steps, progress, progress_seconds, stream,
+           checkpoint_every, checkpoint_seconds, on_blowup, check_every, header,
+           max_density_deviation, threads):
+    import numba
+    root = comm.Get_rank() == 0
+    stream = stream or sys.stderr
+    numba.set_num_threads(threads if isinstance(threads, int) else 1)
+    dom = Domain(comm, setup.state, setup.model, stream=stream)
+    model = distribute(setup.model, dom)
+    counts, imb = dom.loads()
+    if progress and header and root:
+        print(f"sphsim: case {meta['case']} -> {out}", file=stream)
+        for line in _runner.derived_lines(setup, cfg):
+            print("  " + line, file=stream)
+    if progress and root:
+        print(f"  MPI: {comm.Get_size()} ranks × {numba.get_num_threads()} threads; "
+              f"particles a rank {min(counts)}–{max(counts)} (imbalance {imb:.3f})",
+              file=stream)
+    shift = cfg.get("shifting", 0.0)
+    integ = DistributedVerlet(model, Shifting(A=shift) if shift else None,
+                              density_filter_every=cfg.get("density_filter", 0))
+    sim = DistributedSimulation(model, dom.state, dt=setup.dt, t_end=setup.t_end,
+                                steps=steps, integrator=integ, threads=None,
+                                reorder_every=cfg.get("reorder_every", 500))
+    health = DistributedHealth(dom, HealthCheck(
+        rho0=model.eos.rho0, domain=setup.domain, action=on_blowup, stream=stream,
+        max_density_deviation=max_density_deviation))
+    health.start(sim.state)
+    sim.add_callback(health, EverySteps(check_every), "health")
+
+    def write_frame(s, snap=None):
+        g = dom.gather(snap, fields=None if snap is not None else FRAME_FIELDS)
+        _collective(comm, lambda: writer.write_frame(g))
+
+    def checkpoint(s, snap=None):
+        if snap is None:
+            s.integrator.sync(s.state)
+        g = dom.gather(snap)
+        _collective(comm, lambda: write_checkpoint(out, g, meta=meta))
+
+    sim.add_writer(write_frame, EveryTime(cfg["output_interval"]))
+    sim._last_written_step = writer.last_step if root else None
+    sim._last_written_step = comm.bcast(sim._last_written_step, root=0)
+    if checkpoint_every:
+        sim.add_callback(checkpoint, EverySteps(checkpoint_every), "checkpoint")
+    if checkpoint_seconds:
+        sim.add_callback(checkpoint, _RootSchedule(comm, EveryWall(checkpoint_seconds)),
+                         "checkpoint")
+    for crit, sched in setup.stop_criteria:
+        sim.add_callback(_root_criterion(dom, crit), sched)
+    if progress and root:
+        sim.add_callback(ProgressPrinter(stream), EveryWall(progress_seconds), "progress")
+    complete = False
+    try:
+        reason = sim.run(final_write=False)
+        last = comm.bcast(writer.last_step if root else None, root=0)
+        if health.problem is not None and health.last_good is not None:
+            snap = health.last_good
+            if last is None or snap["step"] > last:
+                write_frame(sim, snap)
+            checkpoint(sim, snap)
+        else:
+            if last is None or sim.state.step > last:
+                sim.write_now()
+            checkpoint(sim)
+        complete = reason is not None and not reason.startswith(("blow-up", "interrupted"))
+    finally:
+        if root:
+            writer.close(complete=complete)
+    if progress and root:
+        s = dom.stats
+        print(f"sphsim: stopped: {reason}; {sim.steps_taken} steps in "
+              f"{sim.wall_time_stepping:.2f} s stepping "
+              f"({sim.particle_steps_per_second / 1e6:.2f} M particle-steps/s on "
+              f"{comm.Get_size()} ranks; rank 0: halo {s['halo_s']:.2f} s, "
+              f"rebuild {s['rebuild_s']:.2f} s, gather {s['gather_s']:.2f} s, "
+              f"{s['n_rebalance']} rebalances)", file=stream)
+    return sim
+
+
+def _root_criterion(dom, crit):
+    """A stop criterion evaluated on rank 0 over the gathered state, its answer broadcast."""
+    def criterion(sim):
+        g = dom.gather(fields=FRAME_FIELDS)
+        r = crit(_View(sim, g)) if dom.rank == 0 else None
+        return dom.comm.bcast(r, root=0)
+    criterion.__name__ = getattr(crit, "__name__", "criterion")
+    return criterion
+
+
+def gathered_state(sim):
+    """The whole state of a distributed run, on rank 0 (None elsewhere)."""
+    sim.integrator.sync(sim.state)
+    return sim.model.dom.gather()
+
+
+_ = np  # (numpy is used through the domain's arrays)

@@ -1,0 +1,123 @@
+"""The neighbour rows of a rank's owned particles, equal to the single-process rows.
+
+:func:`sphsim.neighbors.find_neighbors` lists a's neighbours by neighbour cell (the runs of
+its 3^d stencil, in a fixed order) and, within a cell, by row index (a stable counting sort).
+A rank's local state holds a subset of the particles (owned + halo) in another order; its
+rows are the single-process rows when
+
+- the cells are the same: the grid (:func:`sphsim.neighbors.grid_for_bounds`) comes from the
+  bounds and count of all particles, reduced over the ranks;
+- within a cell, candidates come in the order of their single-process row (``row``, a key
+  each particle carries): the local particles are sorted by it before the counting sort;
+- every neighbour of an owned particle is present, which the halo guarantees.
+
+The separation test is the same floating-point operations, so the pair set and each row's
+order are bit for bit those of one process, and so are the sums over them. Only owned
+particles get rows (halo rows are empty: the sweeps pass over them at no cost).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from ..neighbors import (NeighborList, _bin, _counting_sort, _sorted_coords, _stencil,
+                         grid_for_bounds, _SUB)
+
+__all__ = ["local_rows", "global_grid"]
+
+
+@njit(cache=True, parallel=True)
+def _rows(xs, L, ncell, sub, r2max, start, slots, locals_of_slot, counts, offsets, indices,
+          fill):
+    """Count (fill=False: counts[q]) or write (fill=True: from offsets[q]) the neighbours of
+    query q at sorted slot slots[q], in the order of find_neighbors' fill pass; the written
+    indices are local rows (locals_of_slot)."""
+    d = ncell.shape[0]
+    three = d == 3
+    nmax = 3 * (2 * sub + 1) ** (d - 1)
+    for q in prange(slots.shape[0]):
+        lo_c = np.empty(nmax, dtype=np.int64)
+        hi_c = np.empty(nmax, dtype=np.int64)
+        sh = np.zeros((nmax, 3))
+        p = slots[q]
+        # the cell of slot p: the c with start[c] <= p < start[c+1]
+        lo = 0
+        hi = start.shape[0] - 2
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if start[mid] <= p:
+                lo = mid
+            else:
+                hi = mid - 1
+        nrun = _stencil(lo, ncell, L, sub, lo_c, hi_c, sh)
+        xa0 = xs[0, p]
+        xa1 = xs[1, p]
+        xa2 = xs[2, p]
+        m = 0
+        o = offsets[q] if fill else 0
+        for r in range(nrun):
+            s0 = sh[r, 0]
+            s1 = sh[r, 1]
+            s2 = sh[r, 2]
+            for i in range(start[lo_c[r]], start[hi_c[r] + 1]):
+                dx0 = (xa0 - xs[0, i]) + s0
+                dx1 = (xa1 - xs[1, i]) + s1
+                r2 = dx0 * dx0 + dx1 * dx1
+                if three:
+                    dx2 = (xa2 - xs[2, i]) + s2
+                    r2 += dx2 * dx2
+                if r2 < r2max:
+                    if fill:
+                        indices[o + m] = locals_of_slot[i]
+                    m += 1
+        if not fill:
+            counts[q] = m
+
+
+def global_grid(comm, x: np.ndarray, radius: float, L: np.ndarray):
+    """The search grid of all ranks' particles: bounds and count reduced over ``comm``
+    (each rank passes the positions of the particles it owns)."""
+    from mpi4py import MPI
+    n, d = x.shape
+    if n:
+        lo, hi = x.min(axis=0), x.max(axis=0)
+    else:
+        lo, hi = np.full(d, np.inf), np.full(d, -np.inf)
+    glo = np.empty(d)
+    ghi = np.empty(d)
+    comm.Allreduce(lo, glo, op=MPI.MIN)
+    comm.Allreduce(hi, ghi, op=MPI.MAX)
+    ntot = comm.allreduce(n, op=MPI.SUM)
+    return grid_for_bounds(glo, ghi, ntot, radius, L, _SUB)
+
+
+def local_rows(x0: np.ndarray, row: np.ndarray, owned: np.ndarray, grid, radius: float,
+               L: np.ndarray, reuse: NeighborList | None = None) -> NeighborList:
+    """A NeighborList over the local particles x0 (N, d) (the reference positions the
+    search runs at) whose rows ``owned`` (local indices) are the single-process rows
+    (see the module docstring); every other row is empty. ``row`` (N,) int64: each
+    particle's single-process row; ``grid``: :func:`global_grid`."""
+    lo, cell, ncell = grid
+    n = x0.shape[0]
+    perm = np.argsort(row, kind="stable")
+    xp = np.ascontiguousarray(x0[perm])
+    order, start = _counting_sort(_bin(xp, lo, cell, ncell), int(np.prod(ncell)))
+    xs = _sorted_coords(xp, order)
+    locals_of_slot = perm[order].astype(np.int32)       # slot -> local row
+    slot_of_local = np.empty(n, dtype=np.int64)
+    slot_of_local[locals_of_slot] = np.arange(n)
+    owned = np.asarray(owned, dtype=np.int64)
+    slots = slot_of_local[owned]
+    r2 = float(radius) ** 2
+    counts = np.zeros(owned.shape[0], dtype=np.int64)
+    none = np.empty(0, dtype=np.int32)
+    _rows(xs, L, ncell, _SUB, r2, start, slots, locals_of_slot, counts,
+          np.empty(0, np.int64), none, False)
+    per_row = np.zeros(n, dtype=np.int64)
+    per_row[owned] = counts
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(per_row, out=offsets[1:])
+    indices = np.empty(int(offsets[-1]), dtype=np.int32)
+    _rows(xs, L, ncell, _SUB, r2, start, slots, locals_of_slot, counts, offsets[owned],
+          indices, True)
+    return NeighborList(offsets=offsets, indices=indices, radius=float(radius), box=L)
