@@ -56,11 +56,12 @@ class Domain:
     (max/mean particles a rank) that triggers a rebalance."""
 
     def __init__(self, comm, gstate: ParticleState, model, *, threshold: float = 1.10,
-                 stream=None):
+                 stream=None, verbose: bool = True):
         self.comm = comm
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
         self.stream = stream or sys.stderr
+        self.verbose = bool(verbose)
         self.N, self.NF, self.dim = gstate.n, gstate.n_fluid, gstate.dim
         self.box = model.box
         self.radius = float(model.search_radius)
@@ -78,7 +79,8 @@ class Domain:
         lo, hi = np.nanmin(xref, axis=0), np.nanmax(xref, axis=0)
         self.decomp = Decomposition((lo, hi), self.radius, self.box, self.size)
         self.decomp.balance(self.decomp.histogram(xref))
-        self.imbalance_at_balance = None
+        loads = np.bincount(self.decomp.owners(xref), minlength=self.size)
+        self.imbalance_at_balance = float(loads.max() / loads.mean())
         self.stats = dict(halo_s=0.0, halo_bytes=0, halo_msgs=0, migrate_s=0.0,
                           migrate_bytes=0, rebuild_s=0.0, rebalance_s=0.0, n_rebalance=0,
                           n_rebuild=0, gather_s=0.0)
@@ -193,7 +195,7 @@ class Domain:
             self.imbalance_at_balance = after
             self.stats["n_rebalance"] += 1
             self.stats["rebalance_s"] += _time.perf_counter() - t1
-            if self.rank == 0:
+            if self.rank == 0 and self.verbose:
                 print(f"sphsim: rebalance at step {self.state.step}: load imbalance "
                       f"(max/mean particles a rank) {imb:.3f} > {self.threshold:.2f}; "
                       f"now {after:.3f}", file=self.stream, flush=True)

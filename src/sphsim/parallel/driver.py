@@ -266,7 +266,7 @@ def _drive(comm, cfg, setup, writer, meta, out, *, steps, progress, progress_sec
     root = comm.Get_rank() == 0
     stream = stream or sys.stderr
     numba.set_num_threads(threads if isinstance(threads, int) else 1)
-    dom = Domain(comm, setup.state, setup.model, stream=stream)
+    dom = Domain(comm, setup.state, setup.model, stream=stream, verbose=progress)
     model = distribute(setup.model, dom)
     counts, imb = dom.loads()
     if progress and header and root:
