@@ -88,6 +88,23 @@ def inner(case: str, nx: int, steps: int) -> None:
                bytes_sent=per(float(s["halo_bytes"] + s["migrate_bytes"])),
                msgs=per(float(s["halo_msgs"])))
     res["compute_s"] = res["step_s"] - res["halo_s"] - res["rebuild_s"]
+    # one forced rebuild, with a forced rebalance in it (a few steps rarely see either);
+    # the Verlet interval it amortises over: half the skin at the fastest particle's speed
+    before = dict(s)
+    dom.imbalance_at_balance, thr, dom.threshold = None, dom.threshold, 0.0
+    comm.Barrier()
+    t = time.perf_counter()
+    model.update_neighbors(st, force=True)
+    comm.Barrier()
+    dom.threshold = thr
+    one = lambda k: comm.allreduce(s[k] - before[k], op=MPI.MAX)   # noqa: E731
+    res.update(rebuild_one_s=time.perf_counter() - t, migrate_one_s=one("migrate_s"),
+               rebalance_one_s=one("rebalance_s"),
+               migrate_one_bytes=one("migrate_bytes"))
+    u2 = float(np.max(np.sum(st.u[: dom.nof] ** 2, axis=1))) if dom.nof else 0.0
+    umax = math.sqrt(comm.allreduce(u2, op=MPI.MAX))
+    half_skin = 0.5 * (model.search_radius - model.kernel.radius(model.h))
+    res["rebuild_every"] = half_skin / max(umax * setup.dt, 1e-300)
     with tempfile.TemporaryDirectory() as d:
         comm.Barrier()
         t = time.perf_counter()
@@ -233,8 +250,8 @@ def main(argv=None) -> int:
         halo_n = two["halo_fraction"] * two["n"] / 2
         bpp = two["bytes_sent"] / max(halo_n, 1) if two["bytes_sent"] else 96.0
         refreshes = two["msgs"] / 2 if two["msgs"] else 6.0
-        reb_every = a.steps / max(two["rebuilds"], 1)
-        reb_pp = two["rebuild_s"] * reb_every / ((1 + two["halo_fraction"]) * two["n"] / 2)
+        reb_every = min(two.get("rebuild_every", 10.0), 1e3)
+        reb_pp = two.get("rebuild_one_s", 0.0) / ((1 + two["halo_fraction"]) * two["n"] / 2)
     else:   # defaults: the figures of an earlier run of the 3D box on this machine
         c, bpp, refreshes, reb_every, reb_pp = 2e-6, 100.0, 4.0, 10.0, 2e-6
     pred = predict(c, pp["alpha"], pp["beta"], halo_bytes_per_particle=bpp,
@@ -258,7 +275,10 @@ def _row(r: dict) -> str:
     return (f"{r['workload']:6s} {r['ranks']} rank(s), {r['n']} particles: step "
             f"{r['step_s']:.3f} s (compute {r['compute_s']:.3f}, halo {r['halo_s']:.3f}, "
             f"rebuild {r['rebuild_s']:.3f} of which migration {r['migrate_s']:.3f} and "
-            f"rebalancing {r['rebalance_s']:.3f}); {r['rebuilds']} rebuilds; output frame "
+            f"rebalancing {r['rebalance_s']:.3f}); {r['rebuilds']} rebuilds; a forced "
+            f"rebuild {r.get('rebuild_one_s', 0):.2f} s (migration "
+            f"{r.get('migrate_one_s', 0):.2f}, rebalancing {r.get('rebalance_one_s', 0):.2f}"
+            f"), due every {r.get('rebuild_every', 0):.0f} steps; output frame "
             f"{r['output_s']:.2f} s (gather {r['gather_s']:.2f}); halo fraction "
             f"{r['halo_fraction']:.3f}; {r['bytes_sent'] / 1e6:.2f} MB sent a step; load "
             f"{r['load']:.1f}" + (f"; plain step {r['plain_step_s']:.3f} s"

@@ -118,6 +118,10 @@ def _cmd_validate(args) -> int:
     """Run a case and compare it with its published reference."""
     from .runner import run_case
     from .validation import VALIDATIONS, run_all
+    from . import parallel
+    if parallel.world() is not None:
+        raise ConfigError("'sphsim validate' runs in one process; under MPI, 'sphsim run' the "
+                          "case, then score it in one process")
     if args.case == "all":
         run_all(args.out or "validation", names=args.only.split(",") if args.only else None)
         return 0

@@ -25,8 +25,6 @@ import time as _time
 import traceback
 from pathlib import Path
 
-import numpy as np
-
 from .. import runner as _runner
 from ..config import ConfigError
 from ..io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
@@ -354,5 +352,3 @@ def gathered_state(sim):
     sim.integrator.sync(sim.state)
     return sim.model.dom.gather()
 
-
-_ = np  # (numpy is used through the domain's arrays)
