@@ -86,7 +86,7 @@ def inner(case: str, nx: int, steps: int) -> None:
                rebuilds=s["n_rebuild"], rebalances=s["n_rebalance"],
                halo_fraction=comm.allreduce(float(np.mean(halo_frac)), op=MPI.MAX),
                bytes_sent=per(float(s["halo_bytes"] + s["migrate_bytes"])),
-               msgs=per(float(s["halo_msgs"])))
+               msgs=per(float(s["halo_msgs"])), neighbours=sorted(map(int, dom.send_f)))
     res["compute_s"] = res["step_s"] - res["halo_s"] - res["rebuild_s"]
     # one forced rebuild, with a forced rebalance in it (a few steps rarely see either);
     # the Verlet interval it amortises over: half the skin at the fastest particle's speed
@@ -175,33 +175,73 @@ def _launch(n: int, args: list[str]) -> dict:
     raise RuntimeError(f"run failed ({r.returncode}):\n{r.stdout[-2000:]}\n{r.stderr[-4000:]}")
 
 
-def predict(c_particle: float, alpha: float, beta: float, *, halo_bytes_per_particle: float,
-            refreshes: float, rebuild_every: float, rebuild_per_particle: float,
-            N: float = 1e8, ranks=(64, 1024), w: float = 3.3, kappa=(1.0, 1.5)) -> list:
-    """Predicted efficiency E = t_compute / (t_compute + t_halo + t_rebuild + t_coll) a step.
+def predict(inp: dict, alpha: float, beta: float, *, N: float = 1e8, ranks=(64, 1024),
+            w: float = 3.3, kappa=(1.0, 1.5), cell_s: float = 5e-9) -> list:
+    """Predicted efficiency E = t_work / (t_work + t_mpi) a step of a 3D run of N particles.
 
     A rank holds n = N/P particles in a cube of n^(1/3) spacings a side; its halo is the
     shell one search cell (w spacings: support 2h = 3 dx at h = 1.5 dx, + 10 % skin) wide,
     (n^(1/3) + 2w)^3 − n particles, times κ (1 for a cube; 1.5 for the ragged pieces of a
-    Morton curve). Each of ``refreshes`` refreshes a step sends 26 messages (the cube's
-    neighbours), α each, and the halo's bytes at β; a rebuild every ``rebuild_every`` steps
-    costs ``rebuild_per_particle`` a local (owned + halo) particle plus two all-to-alls of
-    P α; about six small collectives a step cost 2 α log2 P each."""
+    Morton curve). ``inp`` (:func:`model_inputs`): work ``c_step`` a particle-step plus
+    the neighbour search, ``c_search`` a particle every ``rebuild_every`` steps (both as on
+    one rank). MPI overhead a step:
+    ``refreshes`` halo refreshes of 26 messages (the cube's neighbours) at α each and the
+    halo's ``halo_bytes`` a particle at β; at each rebuild the copies of migration and halo
+    (``copy_pp`` a local particle), the halo's full records (``record_bytes`` a particle) at
+    β and two all-to-alls of P α, and the search's cell counters, which span the whole
+    domain on every rank (N / w³ cells at ``cell_s`` each); about six small collectives a
+    step at 2 α log2 P each."""
+    c_step, c_search, halo_bytes = inp["c_step"], inp["c_search"], inp["halo_bytes"]
+    refreshes, rebuild_every, copy_pp = inp["refreshes"], inp["rebuild_every"], inp["copy_pp"]
+    record_bytes = inp.get("record_bytes", 200.0)
     out = []
     for P in ranks:
         n = N / P
         s = n ** (1 / 3)
-        tc = c_particle * n
+        work = c_step * n + c_search * n / rebuild_every
         for k in kappa:
             halo = k * ((s + 2 * w) ** 3 - n)
-            t_halo = refreshes * (26 * alpha) + halo * halo_bytes_per_particle / beta
-            t_reb = (rebuild_per_particle * (n + halo) + 2 * P * alpha) / rebuild_every
+            t_halo = refreshes * 26 * alpha + halo * halo_bytes / beta
+            t_reb = (copy_pp * (n + halo) + halo * record_bytes / beta
+                     + 2 * P * alpha + cell_s * N / w ** 3) / rebuild_every
             t_coll = 6 * 2 * alpha * math.log2(P)
-            e = tc / (tc + t_halo + t_reb + t_coll)
+            e = work / (work + t_halo + t_reb + t_coll)
             out.append({"ranks": P, "kappa": k, "n_rank": n, "halo_fraction": halo / n,
-                        "t_compute": tc, "t_halo": t_halo, "t_rebuild": t_reb,
+                        "t_work": work, "t_halo": t_halo, "t_rebuild": t_reb,
                         "t_collectives": t_coll, "efficiency": e})
     return out
+
+
+def model_inputs(runs: list, steps: int) -> dict:
+    """The model's per-particle figures from the 3D runs (1 and 2 ranks)."""
+    three = [r for r in runs if r.get("workload") == "box3d"]
+    one = min((r for r in three if r["ranks"] == 1), key=lambda r: r["step_s"])
+    two = min((r for r in three if r["ranks"] == 2), key=lambda r: r["step_s"])
+    n2 = two["n"] / 2
+    halo_n = two["halo_fraction"] * n2
+    return {"c_step": one["compute_s"] / one["n"],
+            "c_search": one["rebuild_one_s"] / one["n"],
+            "halo_bytes": two["bytes_sent"] / max(halo_n, 1),
+            "refreshes": two["msgs"] / max(1, len(two.get("neighbours", [1]))),
+            "rebuild_every": min(two["rebuild_every"], 1e3),
+            "copy_pp": (two["migrate_one_s"] + two["rebalance_one_s"]) / ((1 + two[
+                "halo_fraction"]) * n2)}
+
+
+def print_model(inp: dict, alpha: float, beta: float, label: str) -> list:
+    pred = predict(inp, alpha, beta)
+    print(f"model ({label}: α = {alpha * 1e6:.1f} µs, β = {beta / 1e9:.2f} GB/s): work "
+          f"{inp['c_step'] * 1e6:.2f} µs a particle-step + search {inp['c_search'] * 1e6:.2f} "
+          f"µs a particle every {inp['rebuild_every']:.1f} steps; {inp['halo_bytes']:.0f} B "
+          f"a halo particle a step in {inp['refreshes']:.1f} refreshes; rebuild copies "
+          f"{inp['copy_pp'] * 1e6:.2f} µs a local particle")
+    for q in pred:
+        print(f"  N = 1e8, {q['ranks']:5d} ranks, κ = {q['kappa']:.1f}: {q['n_rank']:.3g} a "
+              f"rank, halo {q['halo_fraction']:.1%}; a step: work {q['t_work']:.3f} s, halo "
+              f"{q['t_halo'] * 1e3:.2f} ms, rebuild {q['t_rebuild'] * 1e3:.2f} ms, "
+              f"collectives {q['t_collectives'] * 1e3:.2f} ms: efficiency "
+              f"{q['efficiency']:.2f}")
+    return pred
 
 
 def main(argv=None) -> int:
@@ -213,6 +253,8 @@ def main(argv=None) -> int:
     p.add_argument("--inner", nargs=3, metavar=("CASE", "NX", "STEPS"), help=argparse.SUPPRESS)
     p.add_argument("--pingpong", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--json", default=None, help="also write the figures to this file")
+    p.add_argument("--runs-from", default=None,
+                   help="take the runs from this --json file (with --model-only)")
     a = p.parse_args(argv)
     if a.inner:
         inner(a.inner[0], int(a.inner[1]), int(a.inner[2]))
@@ -239,34 +281,27 @@ def main(argv=None) -> int:
             print(f"{name}: best step 1 rank {t1:.3f} s, 2 ranks {t2:.3f} s: speed-up "
                   f"{t1 / t2:.2f}, efficiency {t1 / (2 * t2):.2f}; plain single-process "
                   f"step {min(r['plain_step_s'] for r in one):.3f} s", flush=True)
+    if a.runs_from:
+        runs = json.loads(Path(a.runs_from).read_text())["runs"]
+    load = os.getloadavg()[0]
     pp = _launch(2, ["--pingpong"])
     print(f"ping-pong (2 ranks, this machine): α = {pp['alpha'] * 1e6:.2f} µs, "
           f"β = {pp['beta'] / 1e9:.2f} GB/s", flush=True)
-    three = [r for r in runs if r.get("workload") == "box3d"]
-    if three:
-        one = min((r for r in three if r["ranks"] == 1), key=lambda r: r["step_s"])
-        two = min((r for r in three if r["ranks"] == 2), key=lambda r: r["step_s"])
-        c = one["compute_s"] / one["n"]
-        halo_n = two["halo_fraction"] * two["n"] / 2
-        bpp = two["bytes_sent"] / max(halo_n, 1) if two["bytes_sent"] else 96.0
-        refreshes = two["msgs"] / 2 if two["msgs"] else 6.0
-        reb_every = min(two.get("rebuild_every", 10.0), 1e3)
-        reb_pp = two.get("rebuild_one_s", 0.0) / ((1 + two["halo_fraction"]) * two["n"] / 2)
-    else:   # defaults: the figures of an earlier run of the 3D box on this machine
-        c, bpp, refreshes, reb_every, reb_pp = 2e-6, 100.0, 4.0, 10.0, 2e-6
-    pred = predict(c, pp["alpha"], pp["beta"], halo_bytes_per_particle=bpp,
-                   refreshes=refreshes, rebuild_every=reb_every, rebuild_per_particle=reb_pp)
-    print(f"model inputs: compute {c * 1e6:.3f} µs a particle-step (3D, 1 thread), "
-          f"{bpp:.0f} B sent a halo particle a step, {refreshes:.1f} refreshes a step, "
-          f"a rebuild every {reb_every:.1f} steps at {reb_pp * 1e6:.2f} µs a local particle")
-    for q in pred:
-        print(f"  N = 1e8, {q['ranks']:5d} ranks, κ = {q['kappa']:.1f}: {q['n_rank']:.3g} a "
-              f"rank, halo {q['halo_fraction']:.1%}, compute {q['t_compute']:.3f} s, halo "
-              f"{q['t_halo'] * 1e3:.2f} ms, rebuild {q['t_rebuild'] * 1e3:.2f} ms, "
-              f"collectives {q['t_collectives'] * 1e6:.0f} µs: efficiency "
-              f"{q['efficiency']:.2f}")
+    preds = {}
+    if any(r.get("workload") == "box3d" for r in runs):
+        inp = model_inputs(runs, a.steps)
+        preds["measured"] = print_model(inp, pp["alpha"], pp["beta"],
+                                        f"this machine's ping-pong, load {load:.0f}")
+        # an unloaded cluster: an HDR InfiniBand link (α 2 µs, β 10 GB/s) and compute at
+        # this machine's single-core speed without the load (the figures above ÷ the load
+        # factor: loadavg / cores)
+        f = max(1.0, load / (os.cpu_count() or 1))
+        inp_u = dict(inp, c_step=inp["c_step"] / f, c_search=inp["c_search"] / f,
+                     copy_pp=inp["copy_pp"] / f)
+        preds["cluster"] = print_model(inp_u, 2e-6, 10e9,
+                                       f"assumed interconnect, compute ÷ {f:.1f}")
     if a.json:
-        Path(a.json).write_text(json.dumps({"runs": runs, "pingpong": pp, "model": pred},
+        Path(a.json).write_text(json.dumps({"runs": runs, "pingpong": pp, "model": preds},
                                            indent=1))
     return 0
 

@@ -133,6 +133,25 @@ def _halo_pairs(c, ncell, periodic, cuts, bits, me):
     return ranks[:m], rows[:m]
 
 
+@njit(cache=True)
+def _expand(cranks, cells, perm, starts):
+    """(rank, particle) pairs from (rank, cell) pairs: cell u's particles are
+    perm[starts[u]:starts[u+1]]."""
+    n = 0
+    for k in range(cells.shape[0]):
+        n += starts[cells[k] + 1] - starts[cells[k]]
+    ranks = np.empty(n, dtype=np.int64)
+    rows = np.empty(n, dtype=np.int64)
+    m = 0
+    for k in range(cells.shape[0]):
+        u = cells[k]
+        for j in range(starts[u], starts[u + 1]):
+            ranks[m] = cranks[k]
+            rows[m] = perm[j]
+            m += 1
+    return ranks, rows
+
+
 class Decomposition:
     """The fixed cell grid, its Morton keys, and the cuts that assign key ranges to ranks.
 
@@ -174,9 +193,20 @@ class Decomposition:
 
     def halo_pairs(self, x: np.ndarray, me: int):
         """(ranks, rows): the rows of x each other rank needs as halo (see the module
-        docstring), rows ascending."""
-        return _halo_pairs(self.coords(x), self.ncell, self.periodic, self.cuts, self.bits,
-                           int(me))
+        docstring), by rank, rows ascending. The ranks around each occupied cell are found
+        once a cell, then given to its particles."""
+        c = self.coords(x)
+        if c.shape[0] == 0:
+            return np.empty(0, np.int64), np.empty(0, np.int64)
+        _, first, inv = np.unique(_morton(c, self.bits), return_index=True,
+                                  return_inverse=True)
+        cranks, cells = _halo_pairs(c[first], self.ncell, self.periodic, self.cuts,
+                                    self.bits, int(me))
+        perm = np.argsort(inv, kind="stable")
+        starts = np.searchsorted(inv[perm], np.arange(first.shape[0] + 1))
+        ranks, rows = _expand(cranks, cells, perm, starts)
+        o = np.lexsort((rows, ranks))
+        return ranks[o], rows[o]
 
     def _shift(self) -> int:
         nb = max(4096, 64 * self.nranks)

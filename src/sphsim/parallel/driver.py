@@ -168,17 +168,30 @@ class DistributedSimulation(Simulation):
         return self.model.dom.N * self.steps_taken / self.wall_time_stepping
 
 
-def run_case(case: str, out_dir, *, config_file=None, overrides: dict | None = None,
-             steps: int | None = None, t_end: float | None = None, overwrite: bool = False,
-             progress: bool = True, progress_seconds: float = 5.0, stream=None,
-             checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
-             on_blowup: str = "stop", check_every: int = 1,
-             max_density_deviation: float = 0.10, threads="auto", comm=None):
-    """:func:`sphsim.runner.run_case` over the ranks of ``comm`` (default COMM_WORLD)."""
+# the keyword options of sphsim.runner.run_case / resume_case, with their defaults
+_RUN_OPTIONS = {"config_file": None, "overrides": None, "steps": None, "t_end": None,
+                "overwrite": False}
+_DRIVE_OPTIONS = {"progress": True, "progress_seconds": 5.0, "stream": None,
+                  "checkpoint_every": None, "checkpoint_seconds": 600.0, "on_blowup": "stop",
+                  "check_every": 1, "max_density_deviation": 0.10, "threads": "auto"}
+
+
+def _options(given: dict, allowed: dict) -> dict:
+    bad = sorted(set(given) - set(allowed))
+    if bad:
+        raise TypeError(f"unexpected keyword argument(s): {', '.join(bad)}")
+    return {**allowed, **given}
+
+
+def run_case(case: str, out_dir, *, comm=None, **options):
+    """:func:`sphsim.runner.run_case` over the ranks of ``comm`` (default COMM_WORLD): the
+    same keyword options, the same result."""
     comm = comm or world()
-    mod, cfg = _runner.configure(case, config_file=config_file, overrides=overrides)
-    if t_end is not None:
-        cfg["t_end"] = _runner._end_time(t_end)
+    o = _options(options, {**_RUN_OPTIONS, **_DRIVE_OPTIONS})
+    steps = o["steps"]
+    mod, cfg = _runner.configure(case, config_file=o["config_file"], overrides=o["overrides"])
+    if o["t_end"] is not None:
+        cfg["t_end"] = _runner._end_time(o["t_end"])
     if steps is not None and steps < 0:
         raise ConfigError(f"--steps must be ≥ 0, got {steps}")
     setup = mod.build(cfg)
@@ -189,25 +202,21 @@ def run_case(case: str, out_dir, *, config_file=None, overrides: dict | None = N
                           f"{_runner.MAX_STEPS:.0e}: check the parameters, or give --steps")
     writer = _collective(comm, lambda: ResultWriter(
         Path(out_dir), case=case, dim=setup.state.dim, dx=setup.model.dx, h=setup.model.h,
-        config=cfg, overwrite=overwrite))
+        config=cfg, overwrite=o["overwrite"]))
     meta = _runner._checkpoint_meta(case, cfg, setup.dt, setup.t_end, steps)
-    return _guarded(comm, lambda: _drive(
-        comm, cfg, setup, writer, meta, Path(out_dir), steps=steps, progress=progress,
-        progress_seconds=progress_seconds, stream=stream, checkpoint_every=checkpoint_every,
-        checkpoint_seconds=checkpoint_seconds, on_blowup=on_blowup, check_every=check_every,
-        header=True, max_density_deviation=max_density_deviation, threads=threads))
+    d = {k: o[k] for k in _DRIVE_OPTIONS}
+    return _guarded(comm, lambda: _drive(comm, cfg, setup, writer, meta, Path(out_dir),
+                                         steps, d, header=True))
 
 
-def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None,
-                progress: bool = True, progress_seconds: float = 5.0, stream=None,
-                checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
-                on_blowup: str = "stop", check_every: int = 1,
-                max_density_deviation: float = 0.10, threads="auto", comm=None):
+def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | None = None,
+                **options):
     """:func:`sphsim.runner.resume_case` over the ranks of ``comm`` (any number of ranks,
     whatever number wrote the checkpoint)."""
     comm = comm or world()
+    d = _options(options, _DRIVE_OPTIONS)
     out = Path(out_dir)
-    stream = stream or sys.stderr
+    stream = d["stream"] or sys.stderr
     state, meta, _ = read_checkpoint(out)
     try:
         case = str(meta["case"])
@@ -232,14 +241,11 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
 
     writer = _collective(comm, reopen)
     meta = _runner._checkpoint_meta(case, cfg, dt, setup.t_end, steps)
-    if progress and comm.Get_rank() == 0:
+    if d["progress"] and comm.Get_rank() == 0:
         print(f"sphsim: resuming {case} in {out} at step {state.step}, t = {state.time:.6g} "
               f"on {comm.Get_size()} ranks", file=stream)
-    return _guarded(comm, lambda: _drive(
-        comm, cfg, setup, writer, meta, out, steps=steps, progress=progress,
-        progress_seconds=progress_seconds, stream=stream, checkpoint_every=checkpoint_every,
-        checkpoint_seconds=checkpoint_seconds, on_blowup=on_blowup, check_every=check_every,
-        header=False, max_density_deviation=max_density_deviation, threads=threads))
+    return _guarded(comm, lambda: _drive(comm, cfg, setup, writer, meta, out, steps, d,
+                                         header=False))
 
 
 def _guarded(comm, fn):
@@ -257,12 +263,14 @@ def _guarded(comm, fn):
         raise
 
 
-def _drive(comm, cfg, setup, writer, meta, out, *, steps, progress, progress_seconds, stream,
-           checkpoint_every, checkpoint_seconds, on_blowup, check_every, header,
-           max_density_deviation, threads):
+def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool):
+    """Step the distributed run to its end, writing from rank 0 (``o``: the run-control
+    options of :func:`sphsim.runner.run_case`)."""
     import numba
     root = comm.Get_rank() == 0
-    stream = stream or sys.stderr
+    stream = o["stream"] or sys.stderr
+    progress, threads = o["progress"], o["threads"]
+    checkpoint_every, checkpoint_seconds = o["checkpoint_every"], o["checkpoint_seconds"]
     numba.set_num_threads(threads if isinstance(threads, int) else 1)
     dom = Domain(comm, setup.state, setup.model, stream=stream, verbose=progress)
     model = distribute(setup.model, dom)
@@ -282,10 +290,10 @@ def _drive(comm, cfg, setup, writer, meta, out, *, steps, progress, progress_sec
                                 steps=steps, integrator=integ, threads=None,
                                 reorder_every=cfg.get("reorder_every", 500))
     health = DistributedHealth(dom, HealthCheck(
-        rho0=model.eos.rho0, domain=setup.domain, action=on_blowup, stream=stream,
-        max_density_deviation=max_density_deviation))
+        rho0=model.eos.rho0, domain=setup.domain, action=o["on_blowup"], stream=stream,
+        max_density_deviation=o["max_density_deviation"]))
     health.start(sim.state)
-    sim.add_callback(health, EverySteps(check_every), "health")
+    sim.add_callback(health, EverySteps(o["check_every"]), "health")
 
     def write_frame(s, snap=None):
         g = dom.gather(snap, fields=None if snap is not None else FRAME_FIELDS)
@@ -308,7 +316,8 @@ def _drive(comm, cfg, setup, writer, meta, out, *, steps, progress, progress_sec
     for crit, sched in setup.stop_criteria:
         sim.add_callback(_root_criterion(dom, crit), sched)
     if progress and root:
-        sim.add_callback(ProgressPrinter(stream), EveryWall(progress_seconds), "progress")
+        sim.add_callback(ProgressPrinter(stream), EveryWall(o["progress_seconds"]),
+                         "progress")
     complete = False
     try:
         reason = sim.run(final_write=False)

@@ -27,51 +27,62 @@ __all__ = ["local_rows", "global_grid"]
 
 
 @njit(cache=True, parallel=True)
-def _rows(xs, L, ncell, sub, r2max, start, slots, locals_of_slot, counts, offsets, indices,
-          fill):
-    """Count (fill=False: counts[q]) or write (fill=True: from offsets[q]) the neighbours of
-    query q at sorted slot slots[q], in the order of find_neighbors' fill pass; the written
-    indices are local rows (locals_of_slot)."""
+def _rows(xs, L, ncell, sub, r2max, start, qslots, qcells, locals_of_slot, counts, qoff,
+          indices, fill, chunk):
+    """Count (fill=False: counts[q]) or write (fill=True: from qoff[q]) the neighbours of
+    query q at sorted slot qslots[q] in cell qcells[q] (queries in slot order), in the order
+    of find_neighbors' fill pass; the indices written are local rows (locals_of_slot).
+    Branch-free as find_neighbors' passes: every candidate's slot goes into a per-chunk
+    buffer, kept only if it is a neighbour; a prange over chunks of queries, the stencil
+    reused while the cell stays the same."""
     d = ncell.shape[0]
     three = d == 3
     nmax = 3 * (2 * sub + 1) ** (d - 1)
-    for q in prange(slots.shape[0]):
+    nq = qslots.shape[0]
+    nchunk = (nq + chunk - 1) // chunk
+    for ch in prange(nchunk):
         lo_c = np.empty(nmax, dtype=np.int64)
         hi_c = np.empty(nmax, dtype=np.int64)
         sh = np.zeros((nmax, 3))
-        p = slots[q]
-        # the cell of slot p: the c with start[c] <= p < start[c+1]
-        lo = 0
-        hi = start.shape[0] - 2
-        while lo < hi:
-            mid = (lo + hi + 1) // 2
-            if start[mid] <= p:
-                lo = mid
-            else:
-                hi = mid - 1
-        nrun = _stencil(lo, ncell, L, sub, lo_c, hi_c, sh)
-        xa0 = xs[0, p]
-        xa1 = xs[1, p]
-        xa2 = xs[2, p]
-        m = 0
-        o = offsets[q] if fill else 0
-        for r in range(nrun):
-            s0 = sh[r, 0]
-            s1 = sh[r, 1]
-            s2 = sh[r, 2]
-            for i in range(start[lo_c[r]], start[hi_c[r] + 1]):
-                dx0 = (xa0 - xs[0, i]) + s0
-                dx1 = (xa1 - xs[1, i]) + s1
-                r2 = dx0 * dx0 + dx1 * dx1
-                if three:
-                    dx2 = (xa2 - xs[2, i]) + s2
-                    r2 += dx2 * dx2
-                if r2 < r2max:
+        buf = np.empty(256 if fill else 0, dtype=np.int64)
+        last = -1
+        nrun = 0
+        for q in range(ch * chunk, min(nq, (ch + 1) * chunk)):
+            c = qcells[q]
+            if c != last:
+                nrun = _stencil(c, ncell, L, sub, lo_c, hi_c, sh)
+                last = c
+                if fill:
+                    ncand = 0
+                    for r in range(nrun):
+                        ncand += start[hi_c[r] + 1] - start[lo_c[r]]
+                    if ncand > buf.shape[0]:
+                        buf = np.empty(2 * ncand, dtype=np.int64)
+            p = qslots[q]
+            xa0 = xs[0, p]
+            xa1 = xs[1, p]
+            xa2 = xs[2, p]
+            m = 0
+            for r in range(nrun):
+                s0 = sh[r, 0]
+                s1 = sh[r, 1]
+                s2 = sh[r, 2]
+                for i in range(start[lo_c[r]], start[hi_c[r] + 1]):
+                    dx0 = (xa0 - xs[0, i]) + s0
+                    dx1 = (xa1 - xs[1, i]) + s1
+                    r2 = dx0 * dx0 + dx1 * dx1
+                    if three:
+                        dx2 = (xa2 - xs[2, i]) + s2
+                        r2 += dx2 * dx2
                     if fill:
-                        indices[o + m] = locals_of_slot[i]
-                    m += 1
-        if not fill:
-            counts[q] = m
+                        buf[m] = i
+                    m += r2 < r2max
+            if fill:
+                o = qoff[q]
+                for t in range(m):
+                    indices[o + t] = locals_of_slot[buf[t]]
+            else:
+                counts[q] = m
 
 
 def global_grid(comm, x: np.ndarray, radius: float, L: np.ndarray):
@@ -92,7 +103,7 @@ def global_grid(comm, x: np.ndarray, radius: float, L: np.ndarray):
 
 
 def local_rows(x0: np.ndarray, row: np.ndarray, owned: np.ndarray, grid, radius: float,
-               L: np.ndarray, reuse: NeighborList | None = None) -> NeighborList:
+               L: np.ndarray) -> NeighborList:
     """A NeighborList over the local particles x0 (N, d) (the reference positions the
     search runs at) whose rows ``owned`` (local indices) are the single-process rows
     (see the module docstring); every other row is empty. ``row`` (N,) int64: each
@@ -101,23 +112,27 @@ def local_rows(x0: np.ndarray, row: np.ndarray, owned: np.ndarray, grid, radius:
     n = x0.shape[0]
     perm = np.argsort(row, kind="stable")
     xp = np.ascontiguousarray(x0[perm])
-    order, start = _counting_sort(_bin(xp, lo, cell, ncell), int(np.prod(ncell)))
+    cid = _bin(xp, lo, cell, ncell)
+    order, start = _counting_sort(cid, int(np.prod(ncell)))
     xs = _sorted_coords(xp, order)
     locals_of_slot = perm[order].astype(np.int32)       # slot -> local row
     slot_of_local = np.empty(n, dtype=np.int64)
     slot_of_local[locals_of_slot] = np.arange(n)
     owned = np.asarray(owned, dtype=np.int64)
-    slots = slot_of_local[owned]
+    slots = np.sort(slot_of_local[owned])               # queries in cell order
+    q_rows = locals_of_slot[slots].astype(np.int64)
+    q_cells = cid[order][slots] if n else np.empty(0, np.int64)
     r2 = float(radius) ** 2
-    counts = np.zeros(owned.shape[0], dtype=np.int64)
+    counts = np.zeros(slots.shape[0], dtype=np.int64)
     none = np.empty(0, dtype=np.int32)
-    _rows(xs, L, ncell, _SUB, r2, start, slots, locals_of_slot, counts,
-          np.empty(0, np.int64), none, False)
+    chunk = max(1, min(2048, slots.shape[0] // 32))
+    _rows(xs, L, ncell, _SUB, r2, start, slots, q_cells, locals_of_slot, counts,
+          np.empty(0, np.int64), none, False, chunk)
     per_row = np.zeros(n, dtype=np.int64)
-    per_row[owned] = counts
+    per_row[q_rows] = counts
     offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(per_row, out=offsets[1:])
     indices = np.empty(int(offsets[-1]), dtype=np.int32)
-    _rows(xs, L, ncell, _SUB, r2, start, slots, locals_of_slot, counts, offsets[owned],
-          indices, True)
+    _rows(xs, L, ncell, _SUB, r2, start, slots, q_cells, locals_of_slot, counts,
+          offsets[q_rows], indices, True, chunk)
     return NeighborList(offsets=offsets, indices=indices, radius=float(radius), box=L)
