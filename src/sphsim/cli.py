@@ -93,7 +93,10 @@ def _run_control(args) -> dict:
 
 
 def _exit_code(sim) -> int:
+    from .parallel import is_root
     r = sim.stop_reason or ""
+    if not is_root():   # (under MPI, rank 0 alone reports how the run ended)
+        return 130 if r == "interrupted" else EXIT_BLOWUP if r.startswith("blow-up") else 0
     if r == "interrupted":
         print("sphsim: interrupted: frames so far and a checkpoint are written; continue with "
               "'sphsim resume DIR'", file=sys.stderr)

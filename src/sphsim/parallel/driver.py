@@ -241,6 +241,10 @@ def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | 
 
     writer = _collective(comm, reopen)
     meta = _runner._checkpoint_meta(case, cfg, dt, setup.t_end, steps)
+    by_steps = steps is not None and state.step >= steps
+    if comm.Get_rank() == 0 and (by_steps or state.time >= setup.t_end - 1e-9 * dt):
+        print(f"sphsim: note: the run in {out} is already at step {state.step}, "
+              f"t = {state.time:.6g}, past its end: nothing to step", file=stream)
     if d["progress"] and comm.Get_rank() == 0:
         print(f"sphsim: resuming {case} in {out} at step {state.step}, t = {state.time:.6g} "
               f"on {comm.Get_size()} ranks", file=stream)
