@@ -63,8 +63,19 @@ def _cmd_check(args) -> int:
     return 0
 
 
+def _driver():
+    """The runner module's run_case / resume_case, or the distributed driver's when this
+    process is one of several MPI ranks (:mod:`sphsim.parallel`)."""
+    from . import parallel
+    if parallel.world() is not None:
+        from .parallel import driver
+        return driver
+    from . import runner
+    return runner
+
+
 def _cmd_run(args) -> int:
-    from .runner import run_case
+    run_case = _driver().run_case
     if args.help:
         return _case_help(args.case)
     if args.out is None:
@@ -97,7 +108,10 @@ def _run_control(args) -> dict:
 
 
 def _exit_code(sim) -> int:
+    from .parallel import is_root
     r = sim.stop_reason or ""
+    if not is_root():   # (under MPI, rank 0 alone reports how the run ended)
+        return 130 if r == "interrupted" else EXIT_BLOWUP if r.startswith("blow-up") else 0
     if r == "interrupted":
         print("sphsim: interrupted: frames so far and a checkpoint are written; continue with "
               "'sphsim resume DIR'", file=sys.stderr)
@@ -110,7 +124,7 @@ def _exit_code(sim) -> int:
 
 
 def _cmd_resume(args) -> int:
-    from .runner import resume_case
+    resume_case = _driver().resume_case
     if args.steps is not None and args.t_end is not None:
         raise ConfigError("give --t-end or --steps, not both")
     sim = resume_case(args.dir, steps=args.steps, t_end=args.t_end, progress=not args.quiet,
@@ -123,6 +137,10 @@ def _cmd_validate(args) -> int:
     named validation runs of the report (``all``, or a row name)."""
     from .runner import run_case
     from .validation import run_all, validations
+    from . import parallel
+    if parallel.world() is not None:
+        raise ConfigError("'sphsim validate' runs in one process; under MPI, 'sphsim run' the "
+                          "case, then score it in one process")
     if args.case == "all":
         run_all(args.out or "validation", names=args.only.split(",") if args.only else None,
                 files=args.with_files)
@@ -302,7 +320,9 @@ def main(argv=None) -> int:
                "render": _cmd_render}
         return cmd[args.command](args)
     except (ConfigError, OutputError) as e:
-        print(f"sphsim: error: {e}", file=sys.stderr)
+        from .parallel import is_root
+        if is_root():   # (under MPI every rank raises it alike: one line, from rank 0)
+            print(f"sphsim: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("sphsim: interrupted", file=sys.stderr)

@@ -1,0 +1,387 @@
+"""The distributed driver: ``sphsim run`` / ``resume`` over MPI ranks, one result per run.
+
+Every rank builds the case (or reads the checkpoint), keeps the particles of its subdomain
+(:class:`~sphsim.parallel.domain.Domain`) and steps them (:mod:`.model`). Rank 0 alone
+writes: at each frame and checkpoint it gathers the owned particles of all ranks into the
+single-process layout (rows in single-process order, ``extra['id']`` once reordered) and
+calls the writers of :mod:`sphsim.io`, so ``result.h5`` / ``result.xdmf`` and
+``checkpoint.h5`` are exactly what one process writes, and a checkpoint of N ranks resumes
+on M. Decisions that must agree on every rank are taken collectively: the Verlet rebuild
+(max), δt-limiting |u|max (max), the health check (the first problem in single-process
+order over all ranks), a stop criterion (evaluated on rank 0 over the gathered state and
+broadcast), wall-clock schedules (rank 0's clock, broadcast), an interrupt (any rank's).
+
+A Python exception on one rank that the others cannot see (anything but the configuration
+and output errors, which every rank raises alike) aborts the whole job with MPI_Abort after
+printing its traceback, so a failed rank ends the run within seconds instead of leaving the
+others waiting; the last checkpoint resumes.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time as _time
+import traceback
+from pathlib import Path
+
+from .. import runner as _runner
+from ..config import ConfigError
+from ..io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
+from ..monitors import HealthCheck, scan
+from ..case import find
+from ..simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter, Simulation
+from . import world
+from .domain import FRAME_FIELDS, Domain
+from .model import DistributedVerlet, distribute
+
+__all__ = ["run_case", "resume_case"]
+
+
+def _collective(comm, fn):
+    """Run ``fn()`` on rank 0; its result, or its ConfigError / OutputError, on every rank."""
+    res = err = None
+    if comm.Get_rank() == 0:
+        try:
+            res = fn()
+        except (ConfigError, OutputError) as e:
+            err = (type(e).__name__, str(e))
+    err = comm.bcast(err, root=0)
+    if err is not None:
+        raise (ConfigError if err[0] == "ConfigError" else OutputError)(err[1])
+    return res
+
+
+class _RootSchedule:
+    """A wall-clock schedule decided by rank 0's clock (ranks' clocks differ)."""
+
+    def __init__(self, comm, schedule):
+        self.comm, self.schedule = comm, schedule
+
+    def due(self, sim) -> bool:
+        return self.comm.bcast(self.schedule.due(sim) if self.comm.Get_rank() == 0 else None,
+                               root=0)
+
+
+class _View:
+    """What a stop criterion sees on rank 0: the gathered state and the run's schedule."""
+
+    def __init__(self, sim, state):
+        self.state, self.dt, self.t_end, self.steps = state, sim.dt, sim.t_end, sim.steps
+        self.model = sim.model
+
+
+class DistributedHealth:
+    """:class:`~sphsim.monitors.HealthCheck` over the ranks: each scans its owned fluid, the
+    first problem in single-process order (kind, then row) is the one reported, on every
+    rank alike; the last good state is a snapshot of the owned particles."""
+
+    def __init__(self, dom, health: HealthCheck):
+        self.dom, self.h = dom, health
+        self.last_good = None
+
+    @property
+    def problem(self):
+        return self.h.problem
+
+    def start(self, st) -> None:
+        self.last_good = self.dom.snapshot()
+
+    def __call__(self, sim):
+        dom, h = self.dom, self.h
+        st = sim.state
+        lo, hi = h._bounds(st.dim)
+        code, a, c, value = scan(st.x, st.u, st.rho, dom.nof, h.rho0, h.max_dev, lo, hi)
+        row = int(dom.row[a]) if code else -1
+        gid = (int(st.extra["id"][a]) if "id" in st.extra else row) if code else -1
+        found = [f for f in dom.comm.allgather((int(code), row, gid, int(c), float(value)))
+                 if f[0]]
+        if not found:
+            self.last_good = dom.snapshot()
+            return None
+        code, _, gid, c, value = min(found)
+
+        class _Stamp:
+            step, time, extra = st.step, st.time, {}
+        msg = h.describe(_Stamp, code, gid, c, value)
+        if h.action == "warn" and code != 1:
+            if code not in h._warned:
+                h._warned.add(code)
+                if dom.rank == 0:
+                    print(f"sphsim: warning: {msg}", file=h.stream)
+            return None
+        h.problem = msg
+        return f"blow-up: {msg}"
+
+
+class DistributedSimulation(Simulation):
+    """:class:`~sphsim.simulation.Simulation` over ranks: the same loop, with the interrupt
+    decided collectively, and the fluid reordered in single-process order."""
+
+    def run(self, *, final_write: bool = True) -> str:
+        from mpi4py import MPI
+        comm = self.model.dom.comm
+        st = self.state
+        self.integrator.initialize(st)
+        if self.writers and self._last_written_step != st.step:
+            self.write_now()
+        reason = self._finished()
+        interrupted = []
+        old = None
+        if threading.current_thread() is threading.main_thread():
+            old = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
+        try:
+            while reason is None:
+                t0 = _time.perf_counter()
+                self.integrator.step(st, self.dt)
+                self.wall_time_stepping += _time.perf_counter() - t0
+                self.steps_taken += 1
+                if self.reorder_every and st.step % self.reorder_every == 0:
+                    t0 = _time.perf_counter()
+                    self.reorder()
+                    self.wall_time_stepping += _time.perf_counter() - t0
+                for e in self.callbacks:
+                    if e.schedule.due(self):
+                        r = e.fn(self)
+                        if isinstance(r, str):
+                            reason = r
+                            break
+                if comm.allreduce(bool(interrupted), op=MPI.LOR) and reason is None:
+                    reason = "interrupted"
+                reason = reason or self._finished()
+        finally:
+            if old is not None:
+                signal.signal(signal.SIGINT, old)
+        self.stop_reason = reason
+        if final_write and self.writers and self._last_written_step != st.step:
+            self.write_now()
+        return reason
+
+    def reorder(self) -> None:
+        self.model.dom.reorder()
+        self.model.update_neighbors(self.state, force=True)
+
+    @property
+    def particle_steps_per_second(self) -> float:
+        if self.wall_time_stepping <= 0:
+            return 0.0
+        return self.model.dom.N * self.steps_taken / self.wall_time_stepping
+
+
+# the keyword options of sphsim.runner.run_case / resume_case, with their defaults
+_RUN_OPTIONS = {"config_file": None, "overrides": None, "steps": None, "t_end": None,
+                "overwrite": False}
+_DRIVE_OPTIONS = {"progress": True, "progress_seconds": 5.0, "stream": None,
+                  "checkpoint_every": None, "checkpoint_seconds": 600.0, "on_blowup": "stop",
+                  "check_every": 1, "max_density_deviation": 0.10, "threads": "auto"}
+
+
+def _options(given: dict, allowed: dict) -> dict:
+    bad = sorted(set(given) - set(allowed))
+    if bad:
+        raise TypeError(f"unexpected keyword argument(s): {', '.join(bad)}")
+    return {**allowed, **given}
+
+
+def run_case(case: str, out_dir, *, comm=None, **options):
+    """:func:`sphsim.runner.run_case` over the ranks of ``comm`` (default COMM_WORLD): the
+    same keyword options, the same result."""
+    comm = comm or world()
+    o = _options(options, {**_RUN_OPTIONS, **_DRIVE_OPTIONS})
+    steps = o["steps"]
+    mod, cfg = _runner.configure(case, config_file=o["config_file"], overrides=o["overrides"])
+    if o["t_end"] is not None:
+        cfg = mod.with_end_time(cfg, _runner._end_time(o["t_end"]))
+    if steps is not None and steps < 0:
+        raise ConfigError(f"--steps must be ≥ 0, got {steps}")
+    setup = mod.build(cfg)
+    _runner._check_setup(setup, mod.name)
+    _check_distributable(setup, mod.name)
+    planned = setup.t_end / setup.dt if steps is None else steps
+    if planned > _runner.MAX_STEPS:
+        raise ConfigError(f"this run would take {planned:.3g} steps; more than "
+                          f"{_runner.MAX_STEPS:.0e}: check the parameters, or give --steps")
+    writer = _collective(comm, lambda: ResultWriter(
+        Path(out_dir), case=mod.name, dim=setup.state.dim, dx=setup.model.dx,
+        h=setup.model.h, config=_runner._recorded(cfg, setup), overwrite=o["overwrite"]))
+    meta = _runner._checkpoint_meta(mod, cfg, setup.dt, setup.t_end, steps)
+    d = {k: o[k] for k in _DRIVE_OPTIONS}
+    return _guarded(comm, lambda: _drive(comm, cfg, setup, writer, meta, Path(out_dir),
+                                         steps, d, header=True))
+
+
+def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | None = None,
+                **options):
+    """:func:`sphsim.runner.resume_case` over the ranks of ``comm`` (any number of ranks,
+    whatever number wrote the checkpoint)."""
+    comm = comm or world()
+    d = _options(options, _DRIVE_OPTIONS)
+    out = Path(out_dir)
+    stream = d["stream"] or sys.stderr
+    state, meta, _ = read_checkpoint(out)
+    try:
+        text = meta.get("case_text")
+        mod = find(str(meta["case"]), text=None if text is None else str(text))
+        cfg = mod.restore(dict(meta["config"]))
+        dt = float(meta["dt"])
+    except ConfigError as e:
+        raise OutputError(f"checkpoint in '{out}': its case cannot be set up again: {e}"
+                          ) from None
+    except (KeyError, TypeError, ValueError) as e:
+        raise OutputError(f"checkpoint in '{out}' has damaged metadata ({e})") from None
+    case = mod.name
+    if t_end is not None:
+        cfg = mod.with_end_time(cfg, _runner._end_time(t_end))
+    setup = mod.build(cfg)
+    _check_distributable(setup, mod.name)
+    if state.n != setup.state.n or state.n_fluid != setup.state.n_fluid:
+        raise OutputError(f"checkpoint in '{out}' does not match its case's particle set")
+    setup.state, setup.dt = state, dt
+    if steps is None and t_end is None:
+        steps = meta.get("steps")
+
+    def reopen():
+        w = ResultWriter.resume(out)
+        w.truncate_after_step(state.step)
+        return w
+
+    writer = _collective(comm, reopen)
+    meta = _runner._checkpoint_meta(mod, cfg, dt, setup.t_end, steps)
+    by_steps = steps is not None and state.step >= steps
+    if comm.Get_rank() == 0 and (by_steps or state.time >= setup.t_end - 1e-9 * dt):
+        print(f"sphsim: note: the run in {out} is already at step {state.step}, "
+              f"t = {state.time:.6g}, past its end: nothing to step", file=stream)
+    if d["progress"] and comm.Get_rank() == 0:
+        print(f"sphsim: resuming {case} in {out} at step {state.step}, t = {state.time:.6g} "
+              f"on {comm.Get_size()} ranks", file=stream)
+    return _guarded(comm, lambda: _drive(comm, cfg, setup, writer, meta, out, steps, d,
+                                         header=False))
+
+
+def _check_distributable(setup, name: str) -> None:
+    """What the distributed driver does not do yet, refused in one line: solids that move
+    or change their velocity, and probes (the leak check of a case's solids is skipped)."""
+    from ..motion import Constant
+    for mo in setup.motions:
+        if mo.displace or not isinstance(mo.law, Constant):
+            raise ConfigError(f"case '{name}': the solid '{mo.name}' moves; moving solids run "
+                              "in one process (not under mpiexec) for now")
+    if setup.probes:
+        raise ConfigError(f"case '{name}' has probes; probes run in one process (not under "
+                          "mpiexec) for now")
+
+
+def _guarded(comm, fn):
+    """``fn()``; an exception other than the collective ConfigError / OutputError aborts
+    the job (the other ranks would wait for this one forever)."""
+    try:
+        return fn()
+    except (ConfigError, OutputError, KeyboardInterrupt):
+        raise
+    except BaseException:
+        traceback.print_exc()
+        print(f"sphsim: error: rank {comm.Get_rank()} failed; aborting all ranks (resume "
+              "from the last checkpoint)", file=sys.stderr, flush=True)
+        comm.Abort(1)
+        raise
+
+
+def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool):
+    """Step the distributed run to its end, writing from rank 0 (``o``: the run-control
+    options of :func:`sphsim.runner.run_case`)."""
+    import numba
+    root = comm.Get_rank() == 0
+    stream = o["stream"] or sys.stderr
+    progress, threads = o["progress"], o["threads"]
+    checkpoint_every, checkpoint_seconds = o["checkpoint_every"], o["checkpoint_seconds"]
+    numba.set_num_threads(threads if isinstance(threads, int) else 1)
+    dom = Domain(comm, setup.state, setup.model, stream=stream, verbose=progress)
+    model = distribute(setup.model, dom)
+    counts, imb = dom.loads()
+    if progress and header and root:
+        print(f"sphsim: case {meta['case']} -> {out}", file=stream)
+        for line in _runner.derived_lines(setup, cfg):
+            print("  " + line, file=stream)
+    if progress and root:
+        print(f"  MPI: {comm.Get_size()} ranks × {numba.get_num_threads()} threads; "
+              f"particles a rank {min(counts)}–{max(counts)} (imbalance {imb:.3f})",
+              file=stream)
+    # (the motions are all constant surface velocities, set in the state already:
+    # _check_distributable)
+    integ = DistributedVerlet(model, setup.shifting,
+                              density_filter_every=setup.density_filter_every)
+    sim = DistributedSimulation(model, dom.state, dt=setup.dt, t_end=setup.t_end,
+                                steps=steps, integrator=integ, threads=None,
+                                reorder_every=setup.reorder_every)
+    health = DistributedHealth(dom, HealthCheck(
+        rho0=model.eos.rho0, domain=setup.domain, action=o["on_blowup"], stream=stream,
+        max_density_deviation=o["max_density_deviation"]))
+    health.start(sim.state)
+    sim.add_callback(health, EverySteps(o["check_every"]), "health")
+
+    def write_frame(s, snap=None):
+        g = dom.gather(snap, fields=None if snap is not None else FRAME_FIELDS)
+        _collective(comm, lambda: writer.write_frame(g))
+
+    def checkpoint(s, snap=None):
+        if snap is None:
+            s.integrator.sync(s.state)
+        g = dom.gather(snap)
+        _collective(comm, lambda: write_checkpoint(out, g, meta=meta))
+
+    sim.add_writer(write_frame, EveryTime(setup.output_interval))
+    sim._last_written_step = writer.last_step if root else None
+    sim._last_written_step = comm.bcast(sim._last_written_step, root=0)
+    if checkpoint_every:
+        sim.add_callback(checkpoint, EverySteps(checkpoint_every), "checkpoint")
+    if checkpoint_seconds:
+        sim.add_callback(checkpoint, _RootSchedule(comm, EveryWall(checkpoint_seconds)),
+                         "checkpoint")
+    for crit, sched in setup.stop_criteria:
+        sim.add_callback(_root_criterion(dom, crit), sched)
+    if progress and root:
+        sim.add_callback(ProgressPrinter(stream), EveryWall(o["progress_seconds"]),
+                         "progress")
+    complete = False
+    try:
+        reason = sim.run(final_write=False)
+        last = comm.bcast(writer.last_step if root else None, root=0)
+        if health.problem is not None and health.last_good is not None:
+            snap = health.last_good
+            if last is None or snap["step"] > last:
+                write_frame(sim, snap)
+            checkpoint(sim, snap)
+        else:
+            if last is None or sim.state.step > last:
+                sim.write_now()
+            checkpoint(sim)
+        complete = reason is not None and not reason.startswith(("blow-up", "interrupted"))
+    finally:
+        if root:
+            writer.close(complete=complete)
+    if progress and root:
+        s = dom.stats
+        print(f"sphsim: stopped: {reason}; {sim.steps_taken} steps in "
+              f"{sim.wall_time_stepping:.2f} s stepping "
+              f"({sim.particle_steps_per_second / 1e6:.2f} M particle-steps/s on "
+              f"{comm.Get_size()} ranks; rank 0: halo {s['halo_s']:.2f} s, "
+              f"rebuild {s['rebuild_s']:.2f} s, gather {s['gather_s']:.2f} s, "
+              f"{s['n_rebalance']} rebalances)", file=stream)
+    return sim
+
+
+def _root_criterion(dom, crit):
+    """A stop criterion evaluated on rank 0 over the gathered state, its answer broadcast."""
+    def criterion(sim):
+        g = dom.gather(fields=FRAME_FIELDS)
+        r = crit(_View(sim, g)) if dom.rank == 0 else None
+        return dom.comm.bcast(r, root=0)
+    criterion.__name__ = getattr(crit, "__name__", "criterion")
+    return criterion
+
+
+def gathered_state(sim):
+    """The whole state of a distributed run, on rank 0 (None elsewhere)."""
+    sim.integrator.sync(sim.state)
+    return sim.model.dom.gather()
+
