@@ -1,0 +1,295 @@
+"""Writing a result: :class:`ResultWriter`, and :class:`_Series`, the frames it has written.
+
+:class:`ResultWriter` owns the directory (its lock, creating, overwriting or resuming it,
+closing it) and checks each frame it is given; :class:`_Series` keeps the index and the
+XDMF grids equal to what is on disk. The order of the writes is what makes a kill safe
+(:mod:`sphsim.io`): a frame file is in place before the index that lists it, the index
+before the XDMF file, and frame files are deleted only once no index lists them.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..state import ParticleState
+from .attrs import _to_json
+from .files import (_FRAME_FIELDS, _FRAME_FILE_RE, FRAMES_DIR, RESULT_FILE, XDMF_FILE,
+                    OutputError, _atomic_h5, _atomic_text, _DirLock, _frame_name,
+                    _fsync_dir, _one_line, _output_files)
+from .index import _Index, _read_frame_file
+from .xdmf import _xdmf_document, _xdmf_grid
+
+
+class _Series:
+    """The frames of one result: its :class:`_Index` and XDMF grids, as on disk.
+
+    Every change is flushed at once, the index before the XDMF file (which may then lag the
+    index by a frame, never lead it); a change that fails to reach the disk is undone in
+    memory too.
+    """
+
+    def __init__(self, out_dir: Path, index: _Index, *, durable: bool):
+        self.out_dir = out_dir
+        self.index = index
+        self.durable = bool(durable)
+        self.grids = [_xdmf_grid(i, t, n, index.dim)
+                      for i, (t, n) in enumerate(zip(index.times, index.ns))]
+
+    def __len__(self) -> int:
+        return len(self.index.times)
+
+    def append(self, time: float, step: int, n: int) -> int:
+        """List the frame whose file is in place as frame ``len(self)``; returns its index."""
+        ix = self.index
+        i = len(ix.times)
+        ix.times.append(time)
+        ix.steps.append(step)
+        ix.ns.append(n)
+        self.grids.append(_xdmf_grid(i, time, n, ix.dim))
+        try:
+            self.flush()
+        except BaseException:  # keep memory equal to what is on disk
+            self._drop_from(i)
+            raise
+        return i
+
+    def truncate(self, keep: int) -> None:
+        """Keep the first ``keep`` frames; delete the files of the others."""
+        self._drop_from(keep)
+        self.flush()
+        self.remove_unlisted_frames()
+
+    def _drop_from(self, i: int) -> None:
+        ix = self.index
+        del ix.times[i:], ix.steps[i:], ix.ns[i:], self.grids[i:]
+
+    def flush(self) -> None:
+        # one fsync of the directory, after both renames, makes both durable
+        self.index.write(self.out_dir, durable=self.durable, sync_dir=False)
+        _atomic_text(self.out_dir / XDMF_FILE, _xdmf_document(self.grids, self.index.case),
+                     durable=self.durable)
+
+    def remove_unlisted_frames(self) -> None:
+        """Delete frame files the index does not list and leftover temporary files."""
+        n = len(self)
+        for p in (self.out_dir / FRAMES_DIR).iterdir():
+            m = _FRAME_FILE_RE.match(p.name)
+            if m and (m.group(2) or int(m.group(1)) >= n):
+                p.unlink(missing_ok=True)
+        for name in (RESULT_FILE, XDMF_FILE):
+            (self.out_dir / (name + ".tmp")).unlink(missing_ok=True)
+        _fsync_dir(self.out_dir / FRAMES_DIR)
+
+
+def _clear_output(out: Path, existing: list[Path]) -> None:
+    """Delete an old run's files; the index first, so no surviving index lists a deleted
+    frame."""
+    (out / RESULT_FILE).unlink(missing_ok=True)
+    _fsync_dir(out)
+    for p in existing:
+        p.unlink(missing_ok=True)
+    _fsync_dir(out / FRAMES_DIR)
+
+
+def _write_frame_file(path: Path, state: ParticleState, time: float, step: int, *,
+                      durable: bool) -> None:
+    """One frame file, its rows in the particles' original order (``state.extra['id']``)."""
+    ids = state.extra.get("id")
+
+    def build(f):
+        f.attrs["time"], f.attrs["step"] = time, np.int64(step)
+        for name, attr, _ in _FRAME_FIELDS:
+            data = getattr(state, attr)
+            if ids is not None:   # fluid rows reordered in memory: written in the
+                out = np.empty_like(data)   # original order, frame after frame
+                out[ids] = data
+                data = out
+            f.create_dataset(name, data=data)
+
+    _atomic_h5(path, build, durable=durable)
+
+
+class ResultWriter:
+    """Writes a result series to ``out_dir`` (layout and crash safety: :mod:`sphsim.io`).
+
+    Parameters
+    ----------
+    out_dir : path
+        Output directory, created if missing.
+    case : str
+        Case name.
+    dim : int
+        2 or 3.
+    dx, h : float
+        Particle spacing and smoothing length.
+    config : dict
+        The resolved configuration, stored as JSON (tuples become lists).
+    overwrite : bool
+        Replace existing output. Without it, a directory that already holds
+        ``result.h5``, ``result.xdmf``, ``checkpoint.h5`` or frame files is refused and
+        left as it is. With it, all of these go, the checkpoint too: a checkpoint
+        from the old run must not restart the new one.
+    durable : bool
+        fsync every file and directory (default). Each frame then costs a few fsyncs,
+        a few ms on a disk. ``False`` keeps the atomic renames, so the result still
+        survives the death of the process, but not a power cut or a kernel crash.
+
+    Notes
+    -----
+    ``close()`` (and leaving a ``with`` block normally) sets ``complete``. Leaving it by
+    an exception does not. A run that died also leaves ``complete`` false.
+    """
+
+    def __init__(self, out_dir, *, case: str, dim: int, dx: float, h: float, config: dict,
+                 overwrite: bool = False, durable: bool = True):
+        out = Path(out_dir)
+        if dim not in (2, 3):
+            raise OutputError(f"dim must be 2 or 3, got {dim!r}")
+        config_json = _to_json(config, "config")
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"{out} exists and is not a directory")
+        try:
+            (out / FRAMES_DIR).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create {out}: {_one_line(exc)}") from None
+        self._lock = _DirLock(out)
+        try:
+            existing = _output_files(out)
+            if existing and not overwrite:
+                raise OutputError(f"{out} already holds output ({existing[0].name}); "
+                                  f"--overwrite (overwrite=True) replaces it, "
+                                  f"'sphsim resume' continues it")
+            if existing:
+                _clear_output(out, existing)
+            self._setup(out, _Index(case=str(case), dim=int(dim), dx=float(dx),
+                                    h=float(h), config_json=config_json,
+                                    version=__version__, times=[], steps=[], ns=[],
+                                    complete=False), durable)
+            self._series.flush()
+        except BaseException:
+            self._lock.release()
+            raise
+
+    def _setup(self, out: Path, index: _Index, durable: bool) -> None:
+        self.out_dir = out
+        self._series = _Series(out, index, durable=durable)
+        self._closed = False
+
+    @classmethod
+    def resume(cls, out_dir, *, durable: bool = True) -> "ResultWriter":
+        """Reopen an existing result to append frames (numbering goes on from n_frames).
+
+        The result becomes incomplete again until :meth:`close`. Frame files the index
+        does not list and leftover temporary files are removed, and the XDMF file is
+        rebuilt.
+        """
+        out = Path(out_dir)
+        if not (out / RESULT_FILE).is_file():
+            raise OutputError(f"no result to resume in {out} (missing {RESULT_FILE})")
+        self = cls.__new__(cls)
+        self._lock = _DirLock(out)
+        try:
+            index = _Index.read(out)
+            (out / FRAMES_DIR).mkdir(exist_ok=True)
+            for i, (t, s, n) in enumerate(zip(index.times, index.steps, index.ns)):
+                _read_frame_file(out / FRAMES_DIR / f"{_frame_name(i)}.h5", dim=index.dim,
+                                 time=t, step=s, n=n, data=False)
+            index.complete = False
+            self._setup(out, index, durable)
+            self._series.flush()
+            self._series.remove_unlisted_frames()
+        except BaseException:
+            self._lock.release()
+            raise
+        return self
+
+    # -- properties
+
+    @property
+    def n_frames(self) -> int:
+        """Frames written so far."""
+        return len(self._series)
+
+    @property
+    def last_step(self) -> int | None:
+        """Step of the last frame written, or None."""
+        return int(self._series.index.steps[-1]) if self.n_frames else None
+
+    @property
+    def dim(self) -> int:
+        return self._series.index.dim
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    # -- writing
+
+    def write_frame(self, state: ParticleState) -> int:
+        """Write one frame (``state.time``, ``state.step``); returns its index.
+
+        When this returns, the frame is listed in ``result.h5`` and, unless
+        ``durable=False``, on disk.
+        """
+        self._check_writable()
+        if state.dim != self.dim:
+            raise OutputError(f"frame has dim {state.dim}, result has dim {self.dim}")
+        time, step = float(state.time), int(state.step)
+        if not math.isfinite(time):
+            raise OutputError(f"frame time {time} is not finite")
+        steps = self._series.index.steps
+        if steps and step < steps[-1]:
+            raise OutputError(f"frame step {step} is before the last frame's step "
+                              f"{steps[-1]} (truncate_after_step first)")
+        path = self.out_dir / FRAMES_DIR / f"{_frame_name(len(self._series))}.h5"
+        _write_frame_file(path, state, time, step, durable=self._series.durable)
+        return self._series.append(time, step, state.n)
+
+    def truncate_after_step(self, step: int) -> int:
+        """Drop the frames with step > ``step`` (resuming from an older checkpoint).
+
+        Returns how many frames were dropped.
+        """
+        self._check_writable()
+        steps = self._series.index.steps
+        keep = sum(1 for s in steps if s <= step)  # steps never decrease
+        dropped = len(steps) - keep
+        if dropped:
+            self._series.truncate(keep)
+        return dropped
+
+    def mark_complete(self) -> None:
+        """Mark the result complete (the run reached its end); no frames may follow."""
+        self._check_writable()
+        self._series.index.complete = True
+        self._series.flush()
+
+    def close(self, *, complete: bool = True) -> None:
+        """Finish: mark complete (unless ``complete=False``) and release the directory."""
+        if self._closed:
+            return
+        try:
+            if complete and not self._series.index.complete:
+                self.mark_complete()
+        finally:
+            self._closed = True
+            self._lock.release()
+
+    def __enter__(self) -> "ResultWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close(complete=exc_type is None)
+
+    def __repr__(self) -> str:
+        return (f"ResultWriter({str(self.out_dir)!r}, n_frames={self.n_frames}, "
+                f"closed={self._closed})")
+
+    def _check_writable(self) -> None:
+        if self._closed:
+            raise OutputError(f"the writer of {self.out_dir} is closed")
+        if self._series.index.complete:
+            raise OutputError(f"the result in {self.out_dir} is marked complete")
