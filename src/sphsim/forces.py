@@ -44,7 +44,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from .eos import tait_density
+from .eos import tait_density, tait_pressure
 from .kernels import eval_f, eval_fr_select
 from .neighbors import min_image
 from .threads import streaming_parallel
@@ -528,13 +528,13 @@ def wall_state_sweep(x, u, rho, p, n_fluid, offsets, indices, L, breaks, coefs, 
                 su2 += u[f, 2] * wk
         if sw > 0.0:
             p_out[w] = sp / sw
-            rho_out[w] = tait_density(p_out[w], rho0, c0, xi, C)
+            rho_out[w] = tait_density(p_out[w], rho0, rho0 * c0 * c0, xi, C)
             u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
             u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
             if three:
                 u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
         else:
-            p_out[w] = rho0 * c0 * c0 / xi * (1.0 + C)
+            p_out[w] = tait_pressure(rho0, rho0, rho0 * c0 * c0, xi, C)
             rho_out[w] = rho0
             for c in range(d):
                 u_visc[w, c] = u[w, c]

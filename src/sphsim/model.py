@@ -23,7 +23,7 @@ from numba import njit, prange
 
 from . import kernels as _kernels
 from .config import ConfigError
-from .eos import Tait
+from .eos import Tait, tait_pressure
 from .forces import particle_factors, sweep, viscous_lattice_factor
 from .neighbors import NeighborList, find_neighbors, min_image, periodic_lengths
 from .state import ParticleState
@@ -59,11 +59,7 @@ def _make_tait_fluid(par):
     def tait_fluid(rho, p, n, rho0, c0, xi, C):
         PAR  # (a closure cell: keys the two variants apart in Numba's cache)
         for a in prange(n):
-            r = rho[a] / rho0
-            if xi == 1.0:
-                p[a] = rho0 * c0 * c0 * (r + C)
-            else:
-                p[a] = rho0 * c0 * c0 / xi * (r ** xi + C)
+            p[a] = tait_pressure(rho[a], rho0, rho0 * c0 * c0, xi, C)
 
     return tait_fluid
 
