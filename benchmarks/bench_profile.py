@@ -59,8 +59,9 @@ def main(argv=None):
     integ.step(s.state, s.dt)          # compile everything before timing
     tm = _Timer()
     tm.wrap(s.model, "_build", "neighbour search")
-    # WCSPH._sweep(state, acc, drho, do_force, ...): the sweep with its per-particle factors
-    tm.wrap(s.model, "_sweep", lambda a, k: "force sweep" if a[3] else "density sweep")
+    # WCSPH._sweep(state, acc=..., drho=..., ...): the sweep with its per-particle factors
+    tm.wrap(s.model, "_sweep",
+            lambda a, k: "force sweep" if k.get("acc") is not None else "density sweep")
     tm.wrap(walls.AdamiWalls, "update", "wall model")
     with tempfile.TemporaryDirectory() as tmp:
         writer = ResultWriter(Path(tmp) / "out", case="cavity", dim=2, dx=s.model.dx,

@@ -51,7 +51,8 @@ from .threads import streaming_parallel
 
 __all__ = ["pressure_pair", "viscous_pair", "viscous_morris_pair", "mirror_factor",
            "wall_pair", "density_pair", "density_diffusion_pair", "transport_stress_pair",
-           "sweep", "SweepSpec", "compiled_sweep", "wall_state_sweep", "particle_factors",
+           "sweep", "SweepSpec", "SweepParticles", "Pairs", "PairParams",
+           "MirrorGeometry", "SweepOut", "compiled_sweep", "wall_state_sweep", "particle_factors",
            "viscous_lattice_factor"]
 
 
@@ -237,6 +238,58 @@ class SweepSpec(NamedTuple):
     kernel: str            # kernel name (its table is a constant of the variant)
 
 
+class SweepParticles(NamedTuple):
+    """The per-particle arrays a sweep reads: fluid rows a < n_fluid first, then walls."""
+
+    x: np.ndarray          # (N, d) positions
+    u: np.ndarray          # (N, d) velocity of the density rate and the stress (ũ if moved by it)
+    u_visc: np.ndarray     # (N, d) velocity of the dissipative force (walls: wall or ghost)
+    m: np.ndarray          # (N,) masses
+    rho: np.ndarray        # (N,) densities
+    P: np.ndarray          # (N,) the factors of :func:`particle_factors`
+    R: np.ndarray
+    V: np.ndarray
+    Ri: np.ndarray
+    n_fluid: int
+
+
+class Pairs(NamedTuple):
+    """A neighbour list in CSR form: a's neighbours are indices[offsets[a]:offsets[a + 1]]."""
+
+    offsets: np.ndarray    # (N + 1,) int64
+    indices: np.ndarray    # (pairs,) int64
+
+
+class PairParams(NamedTuple):
+    """The scalars (and small vectors) of the pair terms."""
+
+    L: np.ndarray          # (d,) periodic lengths, 0 = open axis
+    h: float               # smoothing length
+    nu: float              # kinematic viscosity; 0 = no dissipative force
+    visc_scale: float      # factor of the dissipative force (:func:`viscous_lattice_factor`)
+    k: float               # exponent of the k-family (§4.1)
+    D: float               # Lennard-Jones strength; 0 = no wall repulsion
+    r0: float              # Lennard-Jones range
+    delta_dc: float        # 2 δ h c0 of δ-SPH; 0 = no density diffusion
+    delta_g: np.ndarray    # (d,) ρ0 g / c0² of its hydrostatic correction (or zeros)
+
+
+class MirrorGeometry(NamedTuple):
+    """Where each wall particle lies, for the mirror velocity of :func:`mirror_factor`."""
+
+    normal: np.ndarray     # (N, d) unit normal of the wall surface, into the fluid
+    depth: np.ndarray      # (N,) depth below the wall surface
+    d_min: float           # the least fluid distance to the wall that β sees
+
+
+class SweepOut(NamedTuple):
+    """What a sweep writes, per fluid particle; an absent output is an empty array."""
+
+    acc: np.ndarray        # (n_fluid, d) or (0, d)
+    drho: np.ndarray       # (n_fluid,) or (0,)
+    grad_c: np.ndarray     # (n_fluid, d) or (0, d)
+
+
 _VARIANTS: dict = {}
 
 
@@ -281,9 +334,14 @@ def _make_sweep(spec: SweepSpec, BREAKS, FRCOEFS):
     # compiled in a process and the same code loaded from Numba's cache in the next gave
     # different last bits (3e-21), which broke bit-for-bit resume on a cold cache.
     @njit(cache=True, parallel=True, fastmath={"reassoc"})
-    def sweep_variant(x, u, u_visc, m, rho, P, R, V, Ri, n_fluid, offsets, indices, L, h,
-                      nu, visc_scale, k, D, r0, wall_n, wall_d, d_min, delta_dc, delta_g, du,
-                      acc, drho, grad_c):
+    def sweep_variant(pa, nl, prm, mirror, du, out):
+        x, u, u_visc, m, rho = pa.x, pa.u, pa.u_visc, pa.m, pa.rho
+        P, R, V, Ri, n_fluid = pa.P, pa.R, pa.V, pa.Ri, pa.n_fluid
+        offsets, indices = nl.offsets, nl.indices
+        L, h, nu, visc_scale, k = prm.L, prm.h, prm.nu, prm.visc_scale, prm.k
+        D, r0, delta_dc, delta_g = prm.D, prm.r0, prm.delta_dc, prm.delta_g
+        wall_n, wall_d, d_min = mirror.normal, mirror.depth, mirror.d_min
+        acc, drho, grad_c = out.acc, out.drho, out.grad_c
         hinv = 1.0 / h
         frnorm = hinv ** (DIM + 2)
         M0 = m[0] if UNIFORM else 0.0
@@ -436,48 +494,54 @@ def _make_sweep(spec: SweepSpec, BREAKS, FRCOEFS):
     return sweep_variant
 
 
-def sweep(x, u, u_visc, m, rho, P, R, V, Ri, n_fluid, offsets, indices, L, kernel, h, nu,
-          visc_scale, visc_morris, k, D, r0, walls_in_pressure, wall_n, wall_d, d_min,
-          delta_dc, delta_g, do_force, do_drho, do_grad_c, du, acc, drho, grad_c):
+def sweep(particles: SweepParticles, pairs: Pairs, params: PairParams, *, kernel,
+          walls_in_pressure: bool, morris: bool = False,
+          mirror: MirrorGeometry | None = None, shift: np.ndarray | None = None,
+          acc: np.ndarray | None = None, drho: np.ndarray | None = None,
+          grad_c: np.ndarray | None = None) -> None:
     """The fused gather over the neighbours of every fluid particle a < n_fluid: a ``prange``
-    over fluid particles, no atomics, written once; the flags below select a compiled
-    variant (:class:`SweepSpec`) in which absent terms cost nothing.
+    over fluid particles, no atomics, written once. What is given selects a compiled variant
+    (:class:`SweepSpec`) in which absent terms cost nothing.
 
-    do_force: acc[a] = Σ_b (pressure + dissipative + wall repulsion) per unit mass;
-    do_drho:  drho[a] = dρ_a/dt by D~^k, plus δ-SPH diffusion if delta_dc = 2 δ h c0 > 0
-        (:func:`density_diffusion_pair`; delta_g (d,) = ρ0 g / c0² for the hydrostatic
-        correction, zeros for the Molteni–Colagrossi form);
-    do_grad_c: grad_c[a] = G{1}_a = Σ_b V_b w'_ab e_ab, the gradient of the particle
+    Outputs, each computed only if given:
+
+    acc (n_fluid, d): Σ_b (pressure + dissipative + wall repulsion) per unit mass;
+    drho (n_fluid,): dρ_a/dt by D~^k, plus δ-SPH diffusion if ``params.delta_dc`` > 0
+        (:func:`density_diffusion_pair`);
+    grad_c (n_fluid, d): G{1}_a = Σ_b V_b w'_ab e_ab, the gradient of the particle
         concentration, used by particle shifting (:mod:`sphsim.shifting`).
-    P, R, V, Ri: the per-particle factors of :func:`particle_factors`. kernel: a
-        :class:`~sphsim.kernels.Kernel` (its table is compiled into the variant).
-    du: (N, d) transport (shifting) velocity δu = ũ − u (zero on walls), or an empty
-        (0, d) array; if given, the force includes the transport-velocity stress
-        (:func:`transport_stress_pair`). The density rate is that of the velocity passed
-        as ``u``: pass the transport velocity ũ there when particles move with it.
-    u_visc is the velocity wall particles carry into the dissipative force (the wall's, or a
-    ghost velocity); u the one they carry into the density rate. Pressure from wall particles
-    is included only if walls_in_pressure. visc_morris selects the dissipative force of
-    :func:`viscous_morris_pair` instead of the central :func:`viscous_pair`. visc_scale
-    multiplies the dissipative force (the lattice correction of
-    :func:`viscous_lattice_factor`, or 1).
-    wall_n (N, d), wall_d (N,): the unit normal (into the fluid) and depth below the wall
-    surface of each wall particle, or empty arrays; if given, a wall particle b enters the
-    dissipative force with the mirror velocity of :func:`mirror_factor` (u_ab = β_ab (u_a −
-    u_wall,b)) instead of its u_visc.
+
+    Options:
+
+    kernel: a :class:`~sphsim.kernels.Kernel` (its table is compiled into the variant).
+    walls_in_pressure: wall particles enter the pressure force.
+    morris: the dissipative force of :func:`viscous_morris_pair` instead of the central
+        :func:`viscous_pair`.
+    mirror: if given, a wall particle b enters the dissipative force with the mirror
+        velocity of :func:`mirror_factor` (u_ab = β_ab (u_a − u_wall,b)) instead of its
+        ``u_visc``.
+    shift: (N, d) transport (shifting) velocity δu = ũ − u (zero on walls); if given, the
+        force includes the transport-velocity stress (:func:`transport_stress_pair`). The
+        density rate is that of ``particles.u``: pass ũ there when particles move with it.
     """
+    x, m, n_fluid = particles.x, particles.m, particles.n_fluid
     d = x.shape[1]
+    L = params.L
     spec = SweepSpec(
         dim=d, periodic=tuple(bool(v > 0.0) for v in L[:d]), walls=x.shape[0] > n_fluid,
-        force=bool(do_force), drho=bool(do_drho), grad_c=bool(do_grad_c),
-        viscous=nu > 0.0, morris=bool(visc_morris), lj=D > 0.0,
-        walls_in_pressure=bool(walls_in_pressure), mirror=wall_d.shape[0] > 0,
-        stress=du.shape[0] > 0, k_one=k == 1.0, delta=delta_dc > 0.0,
+        force=acc is not None, drho=drho is not None, grad_c=grad_c is not None,
+        viscous=params.nu > 0.0, morris=bool(morris), lj=params.D > 0.0,
+        walls_in_pressure=bool(walls_in_pressure), mirror=mirror is not None,
+        stress=shift is not None, k_one=params.k == 1.0, delta=params.delta_dc > 0.0,
         uniform_mass=_all_equal(m), kernel=kernel.name)
-    f = compiled_sweep(spec, kernel)
-    f(x, u, u_visc, m, rho, P, R, V, Ri, n_fluid, offsets, indices, L, float(h), float(nu),
-      float(visc_scale), float(k), float(D), float(r0), wall_n, wall_d, float(d_min),
-      float(delta_dc), delta_g, du, acc, drho, grad_c)
+    none2 = np.empty((0, d))
+    if mirror is None:
+        mirror = MirrorGeometry(normal=none2, depth=np.empty(0), d_min=0.0)
+    out = SweepOut(acc=none2 if acc is None else acc,
+                   drho=np.empty(0) if drho is None else drho,
+                   grad_c=none2 if grad_c is None else grad_c)
+    compiled_sweep(spec, kernel)(particles, pairs, params, mirror,
+                                 none2 if shift is None else shift, out)
 
 
 @njit(cache=True, parallel=True)

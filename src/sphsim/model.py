@@ -24,7 +24,8 @@ from numba import njit, prange
 from . import kernels as _kernels
 from .config import ConfigError
 from .eos import Tait, tait_pressure
-from .forces import particle_factors, sweep, viscous_lattice_factor
+from .forces import (MirrorGeometry, PairParams, Pairs, SweepParticles, particle_factors,
+                     sweep, viscous_lattice_factor)
 from .neighbors import NeighborList, find_neighbors, min_image, periodic_lengths
 from .state import ParticleState
 from .threads import streaming_parallel
@@ -237,30 +238,36 @@ class WCSPH:
         self._u_visc[: state.n_fluid] = state.u[: state.n_fluid] if u_visc is None else u_visc
         self.wall.update(self, state, self._u_visc)
 
-    def _sweep(self, state, acc, drho, do_force, do_drho, grad_c=None, u=None, du=None):
+    def _sweep(self, state, *, acc=None, drho=None, grad_c=None, u=None, du=None):
+        """One sweep writing what is given: ``acc``, ``drho``, ``grad_c``; ``u`` replaces
+        the velocity of the density rate, ``du`` adds the transport-velocity stress."""
         self._buffers(state)
-        if do_force or grad_c is not None or self.k != 1.0 or self._delta_dc > 0.0:
+        if acc is not None or grad_c is not None or self.k != 1.0 or self._delta_dc > 0.0:
             # (the density rate alone, k = 1, no δ-SPH, reads none of the factors)
             particle_factors(state.rho, state.m, state.p, float(self.k), self._P, self._R,
                              self._V, self._Ri)
+        particles = SweepParticles(
+            x=state.x, u=state.u if u is None else u, u_visc=self._u_visc, m=state.m,
+            rho=state.rho, P=self._P, R=self._R, V=self._V, Ri=self._Ri,
+            n_fluid=state.n_fluid)
+        params = PairParams(
+            L=self.box, h=float(self.h), nu=float(self.nu), visc_scale=float(self.visc_scale),
+            k=float(self.k), D=float(self.lj_D), r0=float(self.lj_r0),
+            delta_dc=float(self._delta_dc), delta_g=self._delta_g)
         nl = self.neighbors
-        empty = np.empty((0, self.dim))
-        sweep(state.x, state.u if u is None else u, self._u_visc, state.m, state.rho, self._P,
-              self._R, self._V, self._Ri, state.n_fluid, nl.offsets, nl.indices, self.box,
-              self.kernel, float(self.h), float(self.nu), float(self.visc_scale),
-              self.viscous == "morris", float(self.k), float(self.lj_D), float(self.lj_r0),
-              bool(self.wall.walls_in_pressure), *self._mirror_geometry(state),
-              self._delta_dc, self._delta_g, do_force, do_drho, grad_c is not None,
-              empty if du is None else du,
-              acc, drho, empty if grad_c is None else grad_c)
+        sweep(particles, Pairs(offsets=nl.offsets, indices=nl.indices), params,
+              kernel=self.kernel, walls_in_pressure=self.wall.walls_in_pressure,
+              morris=self.viscous == "morris", mirror=self._mirror_geometry(state),
+              shift=du, acc=acc, drho=drho, grad_c=grad_c)
 
-    def _mirror_geometry(self, state):
-        """(wall normals, wall depths, d_min) for a mirror wall model, else empty arrays.
+    def _mirror_geometry(self, state) -> MirrorGeometry | None:
+        """Where the wall particles lie, for a mirror wall model (None for the others).
         d_min = dx/2, the initial distance of the first fluid row from a wall."""
         if not self.wall.mirror:
-            return np.empty((0, self.dim)), np.empty(0), 0.0
+            return None
         try:
-            return state.extra["wall_normal"], state.extra["wall_depth"], 0.5 * self.dx
+            return MirrorGeometry(normal=state.extra["wall_normal"],
+                                  depth=state.extra["wall_depth"], d_min=0.5 * self.dx)
         except KeyError:
             raise ValueError(f"wall model {self.wall.name!r} needs state.extra['wall_normal'] "
                              "and ['wall_depth'] (sphsim.walls.box_wall_geometry)") from None
@@ -291,7 +298,7 @@ class WCSPH:
         self.update_neighbors(state)
         self.update_pressure(state, u_visc)
         du = None if u_shift is None else self._with_walls(state, u_shift, None)
-        self._sweep(state, out, np.empty(0), True, False, grad_c, du=du)
+        self._sweep(state, acc=out, grad_c=grad_c, du=du)
         if self.body_acceleration.any():  # (a zero vector would be a pass for nothing)
             out += self.body_acceleration
         return out
@@ -312,7 +319,7 @@ class WCSPH:
         out = np.empty(nf) if out is None else out
         self.update_neighbors(state)
         u = None if u_adv is None else self._with_walls(state, u_adv, state.u)
-        self._sweep(state, np.empty((0, self.dim)), out, False, True, grad_c, u=u)
+        self._sweep(state, drho=out, grad_c=grad_c, u=u)
         return out
 
     def shepard_filter_density(self, state: ParticleState) -> None:
