@@ -1,6 +1,6 @@
 """§3 Time integration: Störmer–Verlet (drift–kick–drift), and the time-step limits.
 
-One step of :class:`StormerVerlet` (equations.md §3), fluid particles only:
+One step of :class:`StormerVerlet` (§3), fluid particles only:
 
     x^(m+½) = x^m + u^m δt/2              ρ^(m+½) = ρ^m + (dρ/dt)(x^m, u^m) δt/2
     u^(m+1) = u^m + a(x^(m+½), ρ^(m+½), u^m) δt
@@ -26,7 +26,7 @@ Time-step limits (Morris, Fox & Zhu 1997; as PySPH uses them):
     acoustic   δt ≤ 0.25 h / (c0 + |u|max)
     viscous    δt ≤ 0.125 h² / (3 s ν)
     body force δt ≤ 0.25 √(h / |a|max)
-    wall       δt ≤ 0.5 / ω = 0.5 r0 / √(8 D)   (Lennard-Jones walls, equations.md §2)
+    wall       δt ≤ 0.5 / ω = 0.5 r0 / √(8 D)   (Lennard-Jones walls, §2)
 
 The wall limit resolves the small oscillation of a particle in the Lennard-Jones well
 (ω² = 8 D / r0² for n1 = 12, n2 = 4) with ω δt ≤ ½. With the default D = ½ (c0 r0 / h)² it
@@ -34,8 +34,8 @@ equals the acoustic limit 0.25 h / c0; it only binds for a stiffer D set by hand
 
 The viscous limit is Morris's 0.125 h²/ν divided by 3 s: the 2(d+2) dissipative force tends
 to μ(∇²u + 2∇(∇·u)), so longitudinal (compressive) modes diffuse with 3ν, not ν, and s is
-the force's lattice renormalisation (:attr:`WCSPH.visc_scale`). Measured: plane Poiseuille
-at h = 1.5 dx, s = 1.09, blows up at δt = 0.125 h²/ν and runs stably at 0.43 of it.
+the force's lattice renormalisation (:attr:`WCSPH.visc_scale`): plane Poiseuille at
+h = 1.5 dx (s = 1.09) is unstable at δt = 0.125 h²/ν and stable at 0.43 of it.
 """
 from __future__ import annotations
 
@@ -231,22 +231,22 @@ class StormerVerlet:
         m = self.model
         sh = self.shifting
         nf = state.n_fluid
-        du = state.extra.get("u_shift")
-        if du is None or du.shape != (nf, state.dim):
-            du = state.extra["u_shift"] = np.zeros((nf, state.dim))
+        u_shift = state.extra.get("u_shift")
+        if u_shift is None or u_shift.shape != (nf, state.dim):
+            u_shift = state.extra["u_shift"] = np.zeros((nf, state.dim))
         if self._grad_c is None or self._grad_c.shape != (nf, state.dim):
             self._grad_c = np.empty((nf, state.dim))
             self._adv = np.empty((nf, state.dim))
         u_adv = self._adv
-        np.add(state.u[:nf], du, out=u_adv)
+        np.add(state.u[:nf], u_shift, out=u_adv)
         _drift(state.x, u_adv, state.rho, drho, nf, 0.5 * dt, m.box, True)
         u_half = self._predict(state.u[:nf], acc, 0.5 * dt) if m.nu > 0 else None
         m.acceleration(state, acc, u_visc=u_half, grad_c=self._grad_c,
-                       u_shift=du if m.transport_stress else None)
+                       u_shift=u_shift if m.transport_stress else None)
         _kick(state.u, acc, nf, dt)
         u_max = math.sqrt(_max_speed2(state.u, nf))
-        sh.velocity(self._grad_c, h=m.h, u_max=u_max, dt=dt, rho=state.rho[:nf], out=du)
-        np.add(state.u[:nf], du, out=u_adv)
+        sh.velocity(self._grad_c, h=m.h, u_max=u_max, dt=dt, rho=state.rho[:nf], out=u_shift)
+        np.add(state.u[:nf], u_shift, out=u_adv)
         _drift(state.x, u_adv, state.rho, drho, nf, 0.5 * dt, m.box, False)
         m.density_rate(state, drho, u_adv=u_adv)
         _advance(state.rho, state.rho, drho, nf, 0.5 * dt)

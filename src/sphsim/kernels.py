@@ -9,7 +9,7 @@ kernel needs no new compiled code: register its pieces and its normalisation.
 Registered kernels (support radius in units of h):
 
 - ``wendland_c2`` (default, support 2): f = α_d (1 − q/2)^4 (1 + 2q), α_2 = 7/(4π),
-  α_3 = 21/(16π) (equations.md §1; Wendland 1995, Dehnen & Aly 2012).
+  α_3 = 21/(16π) (§1; Wendland 1995, Dehnen & Aly 2012).
 - ``wendland_c4`` (support 2): f = α_d (1 − q/2)^6 (1 + 3q + 35 q²/12), α_2 = 9/(4π),
   α_3 = 495/(256π) (Dehnen & Aly 2012, with H = 2h).
 - ``cubic_spline`` (support 2): the M4 spline of Monaghan & Lattanzio (1985),
@@ -94,8 +94,7 @@ def eval_fr_select(q, breaks, frcoefs):
     polynomial is computed and the one whose interval holds q is selected (0 beyond the
     support). With the table a compile-time constant (the solver's sweep captures it), the
     loops unroll, pieces without a 1/q term skip its division, and the neighbour loop that
-    calls this vectorises — measured a quarter faster than :func:`eval_fr` for the 3-piece
-    quintic spline, the same for the 1-piece Wendland kernels."""
+    calls this vectorises (see docs/performance.md)."""
     v = 0.0
     for i in range(frcoefs.shape[0]):
         w = _fr_piece(q, frcoefs, i)
@@ -125,7 +124,7 @@ def _table(pieces: list[P], breaks: list[float], order: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Kernel:
-    """A radial SPH kernel w_h(r) = f(r/h) / h^d in ``dim`` dimensions (equations.md §1).
+    """A radial SPH kernel w_h(r) = f(r/h) / h^d in ``dim`` dimensions (§1).
 
     Attributes
     ----------
@@ -163,11 +162,11 @@ class Kernel:
         return out
 
     def w_k(self, r, h: float, k: int = 0):
-        """w_h^(k)(r) = f^(k)(r/h) / h^(d+k) (equations.md §1)."""
+        """w_h^(k)(r) = f^(k)(r/h) / h^(d+k) (§1)."""
         r = np.abs(np.asarray(r, dtype=float))
         out = self.f(r / h, k) / h ** (self.dim + k)
         # the cutoff is r ≥ support·h, as in the sweeps (r/h can round to just below support)
-        out[r >= self.support * h] = 0.0
+        out[r >= self.radius(h)] = 0.0
         return out
 
     def w(self, r, h: float):

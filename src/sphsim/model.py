@@ -81,7 +81,7 @@ def _tait_fluid(rho, p, n, rho0, c0, xi, C):
 
 @dataclass(kw_only=True)
 class WCSPH:
-    """Weakly compressible SPH after Violeau (equations.md §5).
+    """Weakly compressible SPH after Violeau (§5).
 
     Parameters
     ----------
@@ -191,7 +191,7 @@ class WCSPH:
                 f"twice the search radius, 2 × {self.search_radius:.4g} (kernel support plus "
                 f"Verlet skin): more particles along {ax}, or a smaller h")
         self.n_builds = 0
-        self._P = self._R = self._u_visc = self._u_adv = None
+        self._p_rho_k1 = self._u_visc = self._u_adv = None
 
     # -- neighbours -----------------------------------------------------------------------
     def update_neighbors(self, state: ParticleState, force: bool = False) -> bool:
@@ -219,11 +219,11 @@ class WCSPH:
     # -- the right-hand side ----------------------------------------------------------------
     def _buffers(self, state):
         n, d = state.x.shape
-        if self._P is None or self._P.shape[0] != n:
-            self._P = np.empty(n)
-            self._R = np.empty(n)
+        if self._p_rho_k1 is None or self._p_rho_k1.shape[0] != n:
+            self._p_rho_k1 = np.empty(n)
+            self._rho_km1 = np.empty(n)
             self._V = np.empty(n)
-            self._Ri = np.empty(n)
+            self._inv_rho = np.empty(n)
             self._u_visc = np.empty((n, d))
 
     def update_pressure(self, state: ParticleState, u_visc: np.ndarray | None = None) -> None:
@@ -238,18 +238,19 @@ class WCSPH:
         self._u_visc[: state.n_fluid] = state.u[: state.n_fluid] if u_visc is None else u_visc
         self.wall.update(self, state, self._u_visc)
 
-    def _sweep(self, state, *, acc=None, drho=None, grad_c=None, u=None, du=None):
+    def _sweep(self, state, *, acc=None, drho=None, grad_c=None, u=None, u_shift=None):
         """One sweep writing what is given: ``acc``, ``drho``, ``grad_c``; ``u`` replaces
-        the velocity of the density rate, ``du`` adds the transport-velocity stress."""
+        the velocity of the density rate, ``u_shift`` (N, d) adds the transport-velocity
+        stress."""
         self._buffers(state)
         if acc is not None or grad_c is not None or self.k != 1.0 or self._delta_dc > 0.0:
             # (the density rate alone, k = 1, no δ-SPH, reads none of the factors)
-            particle_factors(state.rho, state.m, state.p, float(self.k), self._P, self._R,
-                             self._V, self._Ri)
+            particle_factors(state.rho, state.m, state.p, float(self.k),
+                             self._p_rho_k1, self._rho_km1, self._V, self._inv_rho)
         particles = SweepParticles(
             x=state.x, u=state.u if u is None else u, u_visc=self._u_visc, m=state.m,
-            rho=state.rho, P=self._P, R=self._R, V=self._V, Ri=self._Ri,
-            n_fluid=state.n_fluid)
+            rho=state.rho, p_rho_k1=self._p_rho_k1, rho_km1=self._rho_km1, V=self._V,
+            inv_rho=self._inv_rho, n_fluid=state.n_fluid)
         params = PairParams(
             L=self.box, h=float(self.h), nu=float(self.nu), visc_scale=float(self.visc_scale),
             k=float(self.k), D=float(self.lj_D), r0=float(self.lj_r0),
@@ -258,7 +259,7 @@ class WCSPH:
         sweep(particles, Pairs(offsets=nl.offsets, indices=nl.indices), params,
               kernel=self.kernel, walls_in_pressure=self.wall.walls_in_pressure,
               morris=self.viscous == "morris", mirror=self._mirror_geometry(state),
-              shift=du, acc=acc, drho=drho, grad_c=grad_c)
+              u_shift=u_shift, acc=acc, drho=drho, grad_c=grad_c)
 
     def _mirror_geometry(self, state) -> MirrorGeometry | None:
         """Where the wall particles lie, for a mirror wall model (None for the others).
@@ -297,8 +298,8 @@ class WCSPH:
         out = np.empty((nf, self.dim)) if out is None else out
         self.update_neighbors(state)
         self.update_pressure(state, u_visc)
-        du = None if u_shift is None else self._with_walls(state, u_shift, None)
-        self._sweep(state, acc=out, grad_c=grad_c, du=du)
+        u_shift_all = None if u_shift is None else self._with_walls(state, u_shift, None)
+        self._sweep(state, acc=out, grad_c=grad_c, u_shift=u_shift_all)
         if self.body_acceleration.any():  # (a zero vector would be a pass for nothing)
             out += self.body_acceleration
         return out
