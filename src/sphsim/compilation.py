@@ -4,17 +4,14 @@ LLVM tunes Intel's AVX-512 processors to prefer 256-bit vectors (``prefer-256-bi
 the first AVX-512 Xeons the clock dropped while 512-bit instructions ran). The sweeps of
 :mod:`sphsim.forces` are vectorised gathers over neighbour lists, and on this project's
 machine (a Sapphire-Rapids-class Xeon that LLVM reports as ``rocketlake``) their 512-bit
-form is faster: the cavity at nx = 100, one thread, four alternated pairs of processes,
-density sweep 1.22 → 1.02–1.05 ms (best of 7), force sweep 2.96–2.99 → 2.91–3.01 ms, the
-whole step 2.09–2.15 → 2.16–2.26 M particle-steps/s (best 100-step block); the 3D box at
-10^6, 0.57 → 0.69 M on one thread (``docs/performance.md`` has the benchmark tables).
+form is faster, the density sweep most (see docs/performance.md).
 
 So, when this package is imported, unless the user has set ``NUMBA_CPU_NAME`` or
 ``NUMBA_CPU_FEATURES`` (either leaves Numba's target to them), sphsim asks Numba for the
 host's own features with ``-prefer-256-bit`` appended, on hosts that have AVX-512
 (elsewhere nothing changes). It does so through ``NUMBA_CPU_FEATURES``, so processes started
-from this one (a resume, a benchmark's child) compile the same way. Numba keys its on-disk cache by the feature string, so code
-compiled either way is kept apart.
+from this one (a resume, a benchmark's child) compile the same way. Numba keys its on-disk
+cache by the feature string, so code compiled either way is kept apart.
 
 This must happen before Numba compiles its first function in the process: Numba fixes its
 target when it first compiles. If something else compiled first, the setting cannot take

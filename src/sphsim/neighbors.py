@@ -17,8 +17,7 @@ O(N) time and memory:
 
 Separations are x_a − x_b plus the run's shift, the same floating-point operations as
 :func:`min_image` performs, so the pair set is bit-for-bit the one a minimum-image brute force
-finds. (:func:`cell_list` keeps the explicit per-cell table of neighbour cells for callers that
-want it.)
+finds.
 
 Periodic boxes: ``box`` is None (all axes open) or an array (d,) of box lengths with the lower
 corner at the origin; an entry ≤ 0 or inf marks an open axis. Positions in periodic axes must
@@ -138,67 +137,6 @@ def _counting_sort(cid, ncells):
 
 
 @njit(cache=True)
-def _cell_neighbors(ncell, periodic):
-    d = ncell.shape[0]
-    ncells = 1
-    for k in range(d):
-        ncells *= ncell[k]
-    nstencil = 3 ** d
-    nb = np.full((ncells, nstencil), -1, dtype=np.int64)
-    idx = np.empty(d, dtype=np.int64)
-    for c in range(ncells):
-        rem = c
-        for k in range(d - 1, -1, -1):
-            idx[k] = rem % ncell[k]
-            rem = rem // ncell[k]
-        m = 0
-        for s in range(nstencil):
-            t = s
-            flat = 0
-            ok = True
-            for k in range(d - 1, -1, -1):
-                off = t % 3 - 1
-                t = t // 3
-                j = idx[k] + off
-                if periodic[k]:
-                    j = (j + ncell[k]) % ncell[k]
-                elif j < 0 or j >= ncell[k]:
-                    ok = False
-                    break
-                flat += j * _stride(ncell, k)
-            if not ok:
-                continue
-            dup = False
-            for q in range(m):
-                if nb[c, q] == flat:
-                    dup = True
-                    break
-            if not dup:
-                nb[c, m] = flat
-                m += 1
-    return nb
-
-
-@njit(cache=True, inline="always")
-def _stride(ncell, k):
-    s = 1
-    for j in range(k + 1, ncell.shape[0]):
-        s *= ncell[j]
-    return s
-
-
-@dataclass
-class CellList:
-    """Particles binned into cells: ``order`` sorted by cell, ``start`` (ncells+1,) offsets."""
-
-    cid: np.ndarray
-    order: np.ndarray
-    start: np.ndarray
-    cell_nbrs: np.ndarray
-    ncell: np.ndarray
-
-
-@njit(cache=True)
 def _bounds(x):
     """Per-axis minimum and maximum of x (N ≥ 1, d), one pass (NumPy's axis-0 reductions
     on an (N, 2) array are strided and several times slower)."""
@@ -250,18 +188,6 @@ def _grid(x: np.ndarray, radius: float, L: np.ndarray, sub: int = 1):
     ncell = ncell_f.astype(np.int64)
     cell = np.where(periodic, L / ncell, s)
     return lo, cell, ncell
-
-
-def cell_list(x: np.ndarray, radius: float, box=None) -> CellList:
-    """Bin positions x (N, d) into cells of side ≥ radius (counting sort, O(N))."""
-    x = np.ascontiguousarray(x, dtype=float)
-    n, d = x.shape
-    L = periodic_lengths(box, d)
-    lo, cell, ncell = _grid(x, radius, L)
-    cid = _bin(x, lo, cell, ncell)
-    order, start = _counting_sort(cid, int(np.prod(ncell)))
-    cnb = _cell_neighbors(ncell, L > 0)
-    return CellList(cid=cid, order=order, start=start, cell_nbrs=cnb, ncell=ncell)
 
 
 @njit(cache=True)
@@ -352,8 +278,8 @@ def _stencil(c, ncell, L, sub, lo_c, hi_c, sh):
 _MAX_CELLS_PER_PARTICLE = 16   # see _grid
 
 _SUB = 1     # cells per search radius (3^d stencil). Half-radius cells (5^d stencil) visit
-             # ~30 % fewer candidates, but their shorter runs made the sweeps ~25 % slower
-             # (2D lattice, 10^6 particles, one thread)
+             # fewer candidates, but their shorter runs make the sweeps slower
+             # (see docs/performance.md)
 
 
 def _chunk_cells(ncells: int) -> int:
@@ -366,8 +292,8 @@ def _chunk_cells(ncells: int) -> int:
 
 def _make_sweep_cells(three: bool):
     """The count/fill sweep for 3D positions (``three``) or for d ≤ 2, where the padded
-    third axis is dropped at compile time (measured 23 % faster count and 16 % faster fill,
-    2D, 10^5 particles, one thread; the pair set and its order are the same)."""
+    third axis is dropped at compile time (faster, with the same pair set and order: see
+    docs/performance.md)."""
     THREE = bool(three)
 
     @njit(cache=True, parallel=True)
@@ -447,8 +373,8 @@ def find_neighbors(x: np.ndarray, radius: float, box=None,
     x (N, d) positions, d ≤ 3, periodic coordinates already in [0, L) (see :func:`wrap`).
     ``reuse``: a list that is no longer needed (the one this search replaces); its arrays
     are overwritten and returned as the new list's where they are large enough. Writing
-    over memory the last sweeps have just read keeps it in cache: measured 25–30 % faster
-    than into fresh arrays (2D cavity, 3,136 particles, one thread).
+    over memory the last sweeps have just read keeps it in cache, which is faster than
+    writing into fresh arrays (see docs/performance.md).
     """
     x = np.ascontiguousarray(x, dtype=float)
     if x.ndim != 2 or not 1 <= x.shape[1] <= 3:

@@ -4,10 +4,10 @@ Every operator takes a particle set — positions ``x`` (N, d), masses ``m`` (N,
 ``rho`` (N,) — a field ``A`` and a smoothing length ``h``, and returns the field it defines at
 every particle, summing over all neighbours b of a (a itself included, walls included if they
 are in the set). Volumes are V_b = m_b / ρ_b; w_ab = w_h(r_ab), w'_ab e_ab = ∇_a w_h(r_ab)
-(equations.md §1). Shapes: a scalar field is (N,), a vector field (N, d).
+(§1). Shapes: a scalar field is (N,), a vector field (N, d).
 
 ====================  ===========================================================  ========
-function              definition (equations.md)                                     section
+function              definition (docs/method.md)                                   section
 ====================  ===========================================================  ========
 ``J``                 Σ_b V_b A_b w_ab                                               §4
 ``G``                 Σ_b V_b A_b w'_ab e_ab                                         §4
@@ -68,7 +68,9 @@ def _separation(x, L, a, b, d):
 # The gather, out_a = Σ_b (P_a VQ_b A_a + R_a VS_b A_b) ⊗ (w_ab | w'_ab e_ab) with VQ = V Q and
 # VS = V S, in three sweeps of identical structure — a prange over particles a, a sum over the
 # row of a's neighbours — one per kind of factor (a branch on the kind inside the pair loop
-# costs ~15 %). Pairs at r_ab ≥ support·h (a longer neighbour list) are skipped.
+# would cost time on every pair). Pairs at r_ab ≥ support·h (a longer neighbour list) are
+# skipped. Each gather takes 13 arguments: the particles, the list, the kernel table and
+# the four factor arrays, all arrays Numba needs as separate arguments of one kernel.
 
 @njit(cache=True, parallel=True)
 def _gather_interp(x, L, offsets, indices, breaks, coefs, h, A, P, VQ, R, VS, out):
@@ -242,7 +244,7 @@ def _weights(rho, k, variant):
 
 
 def J(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=None):
-    """Field interpolator J{A}_a = Σ_b V_b A_b w_ab (equations.md §4).
+    """Field interpolator J{A}_a = Σ_b V_b A_b w_ab (§4).
 
     A may be (N,) or (N, c); the result has A's shape.
     """
@@ -269,17 +271,17 @@ def _div(x, m, rho, A, h, kernel, box, neighbors, k, variant):
 
 
 def G(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=None):
-    """Gradient G{A}_a = Σ_b V_b A_b w'_ab e_ab (equations.md §4). A (N,) → (N, d)."""
+    """Gradient G{A}_a = Σ_b V_b A_b w'_ab e_ab (§4). A (N,) → (N, d)."""
     return _grad(x, m, rho, A, h, kernel, box, neighbors, 0.0, "plain")
 
 
 def D(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=None):
-    """Divergence D{A}_a = Σ_b V_b A_b · w'_ab e_ab (equations.md §4). A (N, d) → (N,)."""
+    """Divergence D{A}_a = Σ_b V_b A_b · w'_ab e_ab (§4). A (N, d) → (N,)."""
     return _div(x, m, rho, A, h, kernel, box, neighbors, 0.0, "plain")
 
 
 def G_k(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, k=1.0, neighbors=None):
-    """G^k{A}_a = Σ_b V_b (ρ_b^2k A_a + ρ_a^2k A_b)/(ρ_a ρ_b)^k w'_ab e_ab (equations.md §4.1).
+    """G^k{A}_a = Σ_b V_b (ρ_b^2k A_a + ρ_a^2k A_b)/(ρ_a ρ_b)^k w'_ab e_ab (§4.1).
 
     Adjoint of −D~^k. At k = 1: ρ_a Σ_b m_b (A_a/ρ_a² + A_b/ρ_b²) w'_ab e_ab.
     """
@@ -287,7 +289,7 @@ def G_k(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, k=1.0, neighbors=
 
 
 def G_k_tilde(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, k=1.0, neighbors=None):
-    """G~^k{A}_a = −ρ_a^−2k Σ_b V_b (ρ_a ρ_b)^k (A_a − A_b) w'_ab e_ab (equations.md §4.1).
+    """G~^k{A}_a = −ρ_a^−2k Σ_b V_b (ρ_a ρ_b)^k (A_a − A_b) w'_ab e_ab (§4.1).
 
     Adjoint of −D^k; zero for a constant field.
     """
@@ -295,12 +297,12 @@ def G_k_tilde(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, k=1.0, neig
 
 
 def D_k(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, k=1.0, neighbors=None):
-    """D^k{A}_a = Σ_b V_b (ρ_b^2k A_a + ρ_a^2k A_b)/(ρ_a ρ_b)^k · w'_ab e_ab (equations.md §4.1)."""
+    """D^k{A}_a = Σ_b V_b (ρ_b^2k A_a + ρ_a^2k A_b)/(ρ_a ρ_b)^k · w'_ab e_ab (§4.1)."""
     return _div(x, m, rho, A, h, kernel, box, neighbors, k, "k")
 
 
 def D_k_tilde(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, k=1.0, neighbors=None):
-    """D~^k{A}_a = −ρ_a^−2k Σ_b V_b (ρ_a ρ_b)^k (A_a − A_b) · w'_ab e_ab (equations.md §4.1).
+    """D~^k{A}_a = −ρ_a^−2k Σ_b V_b (ρ_a ρ_b)^k (A_a − A_b) · w'_ab e_ab (§4.1).
 
     The density rate of §5 is dρ_a/dt = −ρ_a D~^k{u}_a.
     """
@@ -308,13 +310,13 @@ def D_k_tilde(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, k=1.0, neig
 
 
 def shepard(x, m, rho, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=None):
-    """γ_a = J{1}_a = Σ_b V_b w_ab, the kernel sum (equations.md §4.2)."""
+    """γ_a = J{1}_a = Σ_b V_b w_ab, the kernel sum (§4.2)."""
     n = np.asarray(x).shape[0]
     return J(x, m, rho, np.ones(n), h, kernel, box, neighbors=neighbors)
 
 
 def J_gamma(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=None):
-    """Shepard-renormalised interpolator J^γ{A}_a = J{A}_a / γ_a (equations.md §4.2).
+    """Shepard-renormalised interpolator J^γ{A}_a = J{A}_a / γ_a (§4.2).
 
     J^γ{1} = 1 exactly. A (N,) or (N, c).
     """
@@ -326,7 +328,7 @@ def J_gamma(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=Non
 
 
 def G_gamma(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=None):
-    """G^γ{A}_a = (G{A}_a − J^γ{A}_a G{1}_a) / γ_a (equations.md §4.2); G^γ{c} = 0 exactly."""
+    """G^γ{A}_a = (G{A}_a − J^γ{A}_a G{1}_a) / γ_a (§4.2); G^γ{c} = 0 exactly."""
     nl = _prepare(x, m, rho, h, kernel, box, neighbors)[5]
     n = np.asarray(x).shape[0]
     gamma = shepard(x, m, rho, h, kernel, box, neighbors=nl)
@@ -337,7 +339,7 @@ def G_gamma(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=Non
 
 
 def D_gamma(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=None):
-    """D^γ{A}_a = (D{A}_a − J^γ{A}_a · G{1}_a) / γ_a (equations.md §4.2); D^γ{c} = 0 exactly."""
+    """D^γ{A}_a = (D{A}_a − J^γ{A}_a · G{1}_a) / γ_a (§4.2); D^γ{c} = 0 exactly."""
     nl = _prepare(x, m, rho, h, kernel, box, neighbors)[5]
     n = np.asarray(x).shape[0]
     gamma = shepard(x, m, rho, h, kernel, box, neighbors=nl)
@@ -348,7 +350,7 @@ def D_gamma(x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None, *, neighbors=Non
 
 
 def inner(m, rho, X, Y):
-    """Discrete inner product ⟨X, Y⟩ = Σ_a V_a X_a · Y_a (equations.md §4.1)."""
+    """Discrete inner product ⟨X, Y⟩ = Σ_a V_a X_a · Y_a (§4.1)."""
     V = np.asarray(m, dtype=float) / np.asarray(rho, dtype=float)
     X = np.asarray(X, dtype=float)
     Y = np.asarray(Y, dtype=float)
@@ -357,7 +359,7 @@ def inner(m, rho, X, Y):
 
 
 def interpolate(points, x, m, rho, A, h, kernel=_kernels.DEFAULT, box=None):
-    """J^γ{A} evaluated at arbitrary ``points`` (M, d) (equations.md §4.2):
+    """J^γ{A} evaluated at arbitrary ``points`` (M, d) (§4.2):
 
         A(p) ≈ Σ_b V_b A_b w(p − x_b) / Σ_b V_b w(p − x_b)
 

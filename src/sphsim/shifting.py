@@ -23,14 +23,12 @@ correction) accumulates: in the lid-driven cavity the continuity density then dr
 1 % per 2 L/U above the summation density of the same particles. δu is evaluated from
 G{1} at the mid-step positions, in the force sweep. Optionally (``WCSPH.transport_stress``)
 the momentum equation carries Adami et al.'s stress (1/ρ)∇·(ρ u ⊗ δu), the part of the
-advection by ũ − u that a particle moving with ũ must account for (its completion to
-(δu·∇)u, with −u ∇·δu after Zhang, Hu & Adams 2017, measured worse in the cavity at
-Re = 1000 and is not offered). Measured in the lid-driven cavity (Re = 100, nx = 50), the
-error falls from A = 0 to A ≈ 0.5–1 and rises again at A = 2 (:mod:`sphsim.cases.cavity`).
-Shifting moves particles
-without forces: linear momentum is untouched, but exact angular-momentum and energy
-conservation and time reversibility are lost, which is why it is an option (off for those
-tests). Wall particles are neighbours in ∇C, so a fluid particle at a wall is not drawn
+advection by ũ − u that a particle moving with ũ must account for. Its completion to
+(δu·∇)u, with −u ∇·δu after Zhang, Hu & Adams (2017), is not offered: it is the less
+accurate of the two in the cavity at Re = 1000. In the cavity the error is least for
+A ≈ 0.5–1 (docs/cavity_validation.md). Shifting moves particles without forces: linear
+momentum is untouched, but exact angular-momentum and energy conservation and time
+reversibility are lost, which is why it is an option (off for those tests). Wall particles are neighbours in ∇C, so a fluid particle at a wall is not drawn
 into it. Not for free surfaces (the shift there needs its normal component removed; not
 implemented).
 """

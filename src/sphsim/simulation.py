@@ -103,8 +103,7 @@ class Simulation:
         order (:func:`~sphsim.neighbors.cell_order`,
         :meth:`~sphsim.state.ParticleState.reorder_fluid`): a flow stirs particles that
         started neighbours in memory apart, and the sweeps' gathers then miss the cache
-        (lid-driven cavity, nx = 100, one thread: 17 % fewer particle-steps a second at
-        t = 40 than at t = 0, recovered by the sort). Outputs keep the original order.
+        (see docs/performance.md). Outputs keep the original order.
         0 or None: never.
     """
 

@@ -16,7 +16,7 @@ name       shape     meaning
 Invariant: fluid particles come first (indices [0, n_fluid)), then the walls; sweeps loop
 over the fluid range and read walls as neighbours. Wall particles never move: their ``u``
 is the surface velocity of the wall (zero, or a lid's), which is what they carry into the
-density rate and the dissipative force (equations.md §2).
+density rate and the dissipative force (the method, §2).
 
 ``extra`` holds further per-run arrays that travel with the state (checkpointed with it):
 the integrator's carried rates, the neighbour list's reference positions, wall geometry,

@@ -3,8 +3,7 @@
 The sweeps are a ``prange`` over particles split evenly between threads, so a step lasts
 as long as its slowest thread: when the host takes a core away (another process, a noisy
 neighbour), two threads sharing one core make every step *slower* than one thread would
-(measured here: 1.2–1.6× slower for the force sweep at 10^5 particles while four other
-processes ran). Results do not depend on the thread count — every particle's sums are
+(docs/performance.md, "Threads"). Results do not depend on the thread count — every particle's sums are
 gathered by one thread in the same neighbour order — so the count can change at any step
 without changing a bit of the run.
 
@@ -25,15 +24,9 @@ __all__ = ["ThreadTuner", "set_threads", "max_threads", "PARALLEL_MIN", "streami
 # check) stream a few arrays once each. Below this many particles they run serially: a
 # parallel region's launch and barrier cost more than a second thread saves. Above it they
 # are parallel too, split as the sweeps are, so each thread streams the rows it has just
-# written in the sweep (serial, the one thread fetches the other core's half from its
-# cache: the serial part of a two-thread cavity step at nx = 100 took 0.78–0.96 ms against
-# 0.62–0.70 ms on one thread, benchmarks/bench_profile.py). Measured on two threads,
-# alternated in one process, 30 pairs each, median of the paired ratios (serial / parallel
-# streaming loops): cavity nx = 50 (3,136 particles) 0.93–0.94 (parallel slower), cavity
-# nx = 100 (11,236) 1.03–1.09, Taylor–Green 10^4 1.06–1.08, 4·10^4 1.04. At 10^6 the serial
-# loops were a fifth of a two-thread step (Taylor–Green: 0.99 s of 4.83 s; parallel 0.60 s
-# of 4.39 s). The threshold was 10^5 until 2026-12-15; when the host lends the second core
-# away, the ThreadTuner drops to one thread and these loops run serially anyway.
+# written in the sweep instead of one thread fetching the other core's half from its cache
+# (the threshold's measurements: docs/performance.md, "Threads"). When the host lends the
+# second core away, the ThreadTuner drops to one thread and these loops run serially anyway.
 PARALLEL_MIN = 8_000
 
 

@@ -37,7 +37,7 @@ class _Index:
             a["complete"] = bool(self.complete)
             frames = f.create_group("frames")
             links = frames.id.links
-            for i in range(len(self.times)):  # low-level call: ~5x faster than g[k] = link
+            for i in range(len(self.times)):  # low-level call: far cheaper than g[k] = link
                 name = _frame_name(i)
                 links.create_external(name.encode(), f"{FRAMES_DIR}/{name}.h5".encode(), b"/")
             g = f.create_group("index")
