@@ -26,7 +26,8 @@ import numpy as np
 from numba import njit
 
 from .config import ConfigError
-from .forces import particle_factors, pressure_pair, viscous_pair, wall_pair
+from .forces import particle_factors
+from .pairs import pressure_pair, viscous_pair, wall_pair
 from .kernels import eval_fr
 from .neighbors import min_image
 
