@@ -1,26 +1,36 @@
-"""An independent check of Ghia, Ghia & Shin (1982): the lid-driven cavity by finite differences.
+"""The converged lid-driven cavity: steady incompressible flow by finite differences.
 
-Ghia's centrelines are the reference of issue 4, printed to five digits from a 129 × 129
-grid (Re = 100, 400, 1000). How far is that grid's own solution from the converged one?
-This script answers with a second, independent solution of the same incompressible problem:
-streamfunction–vorticity, second-order central differences on N × N uniform grids
-(N = 64, 128, 256), Thom's wall vorticity, the Poisson equation solved exactly (discrete
-sine transform), the vorticity equation marched (forward Euler, central; a warning where
-the cell Reynolds number U h / ν reaches 2) to a steady state whose residual max |dω/dt| is
-below ``--tol`` (1e-7). The steady discrete solution does not depend on the march, only on
-N. The centreline velocities at Ghia's points (all are nodes of the 128 and 256 grids:
-x = i/128) are then extrapolated to h → 0 by Richardson at order 2, the order observed
-from three grids (two grids: assumed).
+An independent reference for sphsim's cavity (and a check of Ghia, Ghia & Shin 1982, whose
+table is printed to five digits from a 129 × 129 grid): streamfunction–vorticity,
+second-order central differences on N × N uniform grids, Thom's wall vorticity, u = ψ_y,
+v = −ψ_x, lid speed U = 1 on y = 1, ν = 1/Re. The discrete steady equations at the (N−1)²
+interior nodes,
 
-Numpy and Numba only (sphsim's own dependencies); not part of the package or of CI.
-Run from the repository root (5 min and 52 min on this machine, one core):
+    ∇²ψ + ω = 0,     ν ∇²ω − u ω_x − v ω_y = 0     (5-point ∇², central first derivatives),
 
-    .venv/bin/python validation/reference/cavity_fd.py --re 100
-    .venv/bin/python validation/reference/cavity_fd.py --re 400 --grids 128 256 512 --tol 1e-6
+with ω on the walls from Thom's formula (ω_wall = −2 (ψ_adjacent + h U_wall) / h², ψ = 0
+there) are solved by Newton's method: the Jacobian is assembled exactly (sparse, 2 unknowns
+a node) and each step is a sparse LU solve (SuperLU, COLAMD ordering). Each grid starts from
+the next coarser grid's solution (bilinear), the coarsest from a continuation in Re; Newton
+stops when both residuals are below ``--tol`` (1e-9; max |dω/dt| of the time-dependent
+equations, in units of U and L). The solution is that of a march of the vorticity equation
+to its steady state (the previous version of this script), without the march.
 
-It writes ``src/sphsim/data/cavity_fd_re<Re>.csv`` (the package's copy, which ``sphsim
-validate cavity`` scores against beside Ghia) and prints Ghia's deviation from the
-extrapolated solution at each of Ghia's interior points, and the RMS over them.
+The centreline velocities (u(y) at x = ½, v(x) at y = ½, central differences of ψ at the
+nodes) from three grids N, 2N, 4N give the observed order of convergence at the coarsest
+grid's nodes, and are Richardson-extrapolated at the scheme's order 2 from the two finest at
+the finer-but-one grid's nodes (spacing 1/256 for grids 128, 256, 512; every one of Ghia's
+points, x = i/128, is a node). The extrema of the extrapolated profiles (cubic spline) are
+printed beside Botella & Peyret (1998), Computers & Fluids 27:421 (Chebyshev collocation).
+
+SciPy (sparse LU) besides NumPy and Numba; not part of the package. From the repository
+root (Re = 1000, grids 128, 256, 512: about 15 min on this machine, one core):
+
+    .venv/bin/python validation/reference/cavity_fd.py --re 1000
+
+writes ``src/sphsim/data/cavity_fd_re<Re>.csv`` (at Ghia's interior points, Ghia beside)
+and ``src/sphsim/data/cavity_fd_re<Re>_profile.csv`` (both centrelines at every node of the
+finer-but-one grid), each headed by how it was made.
 """
 from __future__ import annotations
 
@@ -31,38 +41,168 @@ import time
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from numba import njit
-
-from sphsim.cases.cavity import ghia   # Ghia's tables, as the package holds them
 
 HERE = Path(__file__).resolve().parent
 DATA = HERE.parent.parent / "src" / "sphsim" / "data"   # the package's reference data
 
+# Botella & Peyret (1998), Table 7/9 (Re = 100 from their Table 10 of extrema): the
+# centreline extrema (value, position) of u(y) on x = ½ and v(x) on y = ½
+BOTELLA_PEYRET = {
+    100: {"u_min": (-0.2140424, 0.4581), "v_max": (0.1795728, 0.2370),
+          "v_min": (-0.2538030, 0.8104)},
+    1000: {"u_min": (-0.3885698, 0.1717), "v_max": (0.3769447, 0.1578),
+           "v_min": (-0.5270771, 0.9092)},
+}
 
-def dst1(a: np.ndarray, axis: int) -> np.ndarray:
-    """DST-I along ``axis``: F_k = Σ_{n=1}^{M} f_n sin(π k n / (M + 1)), k = 1..M."""
-    a = np.moveaxis(a, axis, -1)
-    m = a.shape[-1]
-    z = np.zeros(a.shape[:-1] + (1,))
-    g = np.concatenate([z, a, z, -a[..., ::-1]], axis=-1)
-    f = -np.fft.rfft(g, axis=-1).imag[..., 1:m + 1] / 2.0
-    return np.moveaxis(f, -1, axis)
+
+def log_print(s: str) -> None:
+    print(s, flush=True)
 
 
-class Poisson:
-    """∇²ψ = −ω on the (N−1)² interior nodes, ψ = 0 on the boundary (5-point, exact)."""
+# ---------------------------------------------------------------- the discrete equations
 
-    def __init__(self, n: int):
-        h = 1.0 / n
-        k = np.arange(1, n)
-        lam = (2.0 * np.cos(np.pi * k / n) - 2.0) / (h * h)
-        self.den = lam[:, None] + lam[None, :]
-        self.scale = (2.0 / n) ** 2
+def fields(x: np.ndarray, n: int, lid: float = 1.0):
+    """ψ and ω on all (n+1)² nodes from the unknowns x (ψ, ω interleaved at each interior
+    node, node (i, j) → 2 ((i−1)(n−1) + j−1)); wall ω by Thom, corners 0 (unused)."""
+    m, h = n - 1, 1.0 / n
+    psi = np.zeros((n + 1, n + 1))
+    om = np.zeros((n + 1, n + 1))
+    psi[1:-1, 1:-1] = x[0::2].reshape(m, m)
+    om[1:-1, 1:-1] = x[1::2].reshape(m, m)
+    om[1:-1, 0] = -2.0 * psi[1:-1, 1] / h ** 2
+    om[1:-1, n] = -2.0 * (psi[1:-1, n - 1] + h * lid) / h ** 2
+    om[0, 1:-1] = -2.0 * psi[1, 1:-1] / h ** 2
+    om[n, 1:-1] = -2.0 * psi[n - 1, 1:-1] / h ** 2
+    return psi, om
 
-    def solve(self, omega_int: np.ndarray) -> np.ndarray:
-        w = dst1(dst1(omega_int, 0), 1)
-        return dst1(dst1(-w / self.den, 0), 1) * self.scale
 
+def unknowns(psi: np.ndarray, om: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`fields` on the interior nodes."""
+    x = np.empty(2 * (psi.shape[0] - 2) ** 2)
+    x[0::2] = psi[1:-1, 1:-1].ravel()
+    x[1::2] = om[1:-1, 1:-1].ravel()
+    return x
+
+
+def residual(x: np.ndarray, n: int, nu: float):
+    """The two residuals (interleaved like x) and u, v, ω_x, ω_y at the interior nodes."""
+    h = 1.0 / n
+    psi, om = fields(x, n)
+    c = np.s_[1:-1, 1:-1]
+
+    def lap(a):
+        return (a[2:, 1:-1] + a[:-2, 1:-1] + a[1:-1, 2:] + a[1:-1, :-2] - 4.0 * a[c]) / h ** 2
+
+    u = (psi[1:-1, 2:] - psi[1:-1, :-2]) / (2 * h)
+    v = -(psi[2:, 1:-1] - psi[:-2, 1:-1]) / (2 * h)
+    wx = (om[2:, 1:-1] - om[:-2, 1:-1]) / (2 * h)
+    wy = (om[1:-1, 2:] - om[1:-1, :-2]) / (2 * h)
+    f = np.empty_like(x)
+    f[0::2] = (lap(psi) + om[c]).ravel()
+    f[1::2] = (nu * lap(om) - u * wx - v * wy).ravel()
+    return f, (u, v, wx, wy)
+
+
+def jacobian(n: int, nu: float, aux) -> sp.csc_matrix:
+    """∂residual/∂x, exact (sparse CSC). A wall neighbour's ω is Thom's −2 ψ_c / h² of the
+    node itself, so it adds to the node's own ∂/∂ψ."""
+    m, h = n - 1, 1.0 / n
+    h2 = h * h
+    u, v, wx, wy = aux
+    i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+    node = i * m + j
+    rows, cols, vals = [], [], []
+
+    def add(r, c, val, mask=None):
+        val = np.broadcast_to(val, r.shape)
+        if mask is not None:
+            r, c, val = r[mask], c[mask], val[mask]
+        rows.append(r.ravel())
+        cols.append(c.ravel())
+        vals.append(np.asarray(val, dtype=float).ravel())
+
+    p, w = 2 * node, 2 * node + 1
+    add(p, p, -4.0 / h2)
+    add(p, w, 1.0)
+    add(w, w, -4.0 * nu / h2)
+    own_psi = np.zeros((m, m))
+    for di, dj, d_om, d_psi in ((1, 0, nu / h2 - u / (2 * h), wy / (2 * h)),
+                                (-1, 0, nu / h2 + u / (2 * h), -wy / (2 * h)),
+                                (0, 1, nu / h2 - v / (2 * h), -wx / (2 * h)),
+                                (0, -1, nu / h2 + v / (2 * h), wx / (2 * h))):
+        ii, jj = i + di, j + dj
+        inside = (ii >= 0) & (ii < m) & (jj >= 0) & (jj < m)
+        nb = np.clip(ii, 0, m - 1) * m + np.clip(jj, 0, m - 1)
+        add(p, 2 * nb, 1.0 / h2, inside)
+        add(w, 2 * nb + 1, d_om, inside)
+        add(w, 2 * nb, d_psi, inside)
+        own_psi += np.where(inside, 0.0, d_om * (-2.0 / h2))
+    add(w, p, own_psi)
+    size = 2 * m * m
+    return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(size, size))
+
+
+def newton(n: int, re: float, x: np.ndarray, tol: float, log=log_print, max_iter=30):
+    """Newton's method with backtracking on max |residual|; returns x and the step count."""
+    nu = 1.0 / re
+    f, aux = residual(x, n, nu)
+    r = np.abs(f).max()
+    t0 = time.perf_counter()
+    for it in range(max_iter):
+        if r < tol:
+            return x, it
+        lu = spla.splu(jacobian(n, nu, aux), permc_spec="COLAMD")
+        dx = lu.solve(-f)
+        del lu
+        lam = 1.0
+        while True:
+            xn = x + lam * dx
+            fn, auxn = residual(xn, n, nu)
+            rn = np.abs(fn).max()
+            if rn < r or lam < 1e-3:
+                break
+            lam *= 0.5
+        x, f, aux, r = xn, fn, auxn, rn
+        log(f"    N = {n}, Re = {re:g}: Newton step {it + 1} (λ = {lam:g}), "
+            f"max |residual| = {r:.2e} ({time.perf_counter() - t0:.0f} s)")
+    raise SystemExit(f"N = {n}, Re = {re:g}: Newton did not converge (max |residual| {r:.2e})")
+
+
+def steady(n: int, re: float, psi0=None, tol: float = 1e-9, log=log_print, om0=None):
+    """The steady discrete solution on an n × n grid: ψ and ω of shape (n+1, n+1).
+
+    Starts from (ψ0, ω0) (ω0 = −∇²ψ0 if omitted); without ψ0, from rest through a
+    continuation in Re (100, then steps of at most 2.5×) on the same grid."""
+    h = 1.0 / n
+    t0 = time.perf_counter()
+    if re * h >= 2.0:
+        log(f"  N = {n}: cell Reynolds number U h / ν = {re * h:g} ≥ 2 under the lid: "
+            f"central differences may wiggle there (the observed order will say)")
+    if psi0 is None:
+        x = np.zeros(2 * (n - 1) ** 2)
+        ladder = [min(re, 100.0)]
+        while ladder[-1] < re:
+            ladder.append(min(re, 2.5 * ladder[-1]))
+        for r in ladder[:-1]:
+            x, _ = newton(n, r, x, tol, log)
+    else:
+        psi = np.asarray(psi0, dtype=float)
+        if om0 is None:
+            om0 = np.zeros_like(psi)
+            om0[1:-1, 1:-1] = -(psi[2:, 1:-1] + psi[:-2, 1:-1] + psi[1:-1, 2:]
+                                + psi[1:-1, :-2] - 4.0 * psi[1:-1, 1:-1]) / h ** 2
+        x = unknowns(psi, np.asarray(om0, dtype=float))
+    x, steps = newton(n, re, x, tol, log)
+    log(f"  N = {n}, Re = {re:g}: steady, {steps} Newton steps, "
+        f"{time.perf_counter() - t0:.0f} s")
+    return fields(x, n)
+
+
+# ------------------------------------------- an independent evaluation of the same equations
 
 @njit(cache=True)
 def wall_vorticity(psi, om, h, lid):
@@ -79,7 +219,8 @@ def wall_vorticity(psi, om, h, lid):
 @njit(cache=True)
 def vorticity_rate(psi, om, h, nu, rate):
     """dω/dt = −u ω_x − v ω_y + ν ∇²ω at the interior nodes, central differences,
-    u = ψ_y, v = −ψ_x. Returns max |rate|."""
+    u = ψ_y, v = −ψ_x (the time-dependent equation whose steady state is solved for).
+    Returns max |rate|."""
     n = psi.shape[0] - 1
     r = 0.0
     inv2h = 0.5 / h
@@ -99,48 +240,14 @@ def vorticity_rate(psi, om, h, nu, rate):
     return r
 
 
-def steady(n: int, re: float, psi0=None, tol=1e-7, t_max=200.0,
-           log=lambda s: print(s, flush=True)):
-    """The steady discrete solution on an n × n grid; ψ and ω of shape (n+1, n+1)."""
-    h = 1.0 / n
-    nu = 1.0 / re
-    if re * h >= 2.0:
-        log(f"  N = {n}: cell Reynolds number U h / ν = {re * h:g} ≥ 2 under the lid: "
-            f"central differences may wiggle there (the observed order will say)")
-    dt = 0.2 * h * h / nu              # FTCS: ν dt / h² ≤ 1/4, with a margin
-    dt = min(dt, 0.5 * nu)             # and dt ≤ 2ν / |u|², |u| ≤ 1, with a margin
-    pois = Poisson(n)
-    psi = np.zeros((n + 1, n + 1)) if psi0 is None else psi0.copy()
-    om = np.zeros_like(psi)
-    om[1:-1, 1:-1] = -(psi[2:, 1:-1] + psi[:-2, 1:-1] + psi[1:-1, 2:] + psi[1:-1, :-2]
-                       - 4.0 * psi[1:-1, 1:-1]) / (h * h)
-    rate = np.zeros_like(psi)
-    t, step, t0 = 0.0, 0, time.perf_counter()
-    while True:
-        wall_vorticity(psi, om, h, 1.0)
-        r = vorticity_rate(psi, om, h, nu, rate)
-        if r < tol or t > t_max:
-            break
-        om[1:-1, 1:-1] += dt * rate[1:-1, 1:-1]
-        psi[1:-1, 1:-1] = pois.solve(om[1:-1, 1:-1])
-        t += dt
-        step += 1
-        if step % 5000 == 0:
-            log(f"  N = {n}: t = {t:7.3f}, max |dω/dt| = {r:.2e} "
-                f"({time.perf_counter() - t0:.0f} s)")
-    if r >= tol:
-        raise SystemExit(f"N = {n}: not steady by t = {t_max:g} (max |dω/dt| = {r:.2e})")
-    log(f"  N = {n}: steady, max |dω/dt| = {r:.1e} at t = {t:.2f}, {step} steps, "
-        f"{time.perf_counter() - t0:.0f} s")
-    return psi, om
+# ------------------------------------------------------------------------ post-processing
 
-
-def refine(psi: np.ndarray) -> np.ndarray:
-    """ψ on the grid of half the spacing (bilinear): a starting guess, nothing more."""
-    n = psi.shape[0] - 1
+def refine(a: np.ndarray) -> np.ndarray:
+    """A nodal field on the grid of half the spacing (bilinear): a starting guess only."""
+    n = a.shape[0] - 1
     x = np.linspace(0, 1, n + 1)
     xf = np.linspace(0, 1, 2 * n + 1)
-    tmp = np.array([np.interp(xf, x, row) for row in psi])
+    tmp = np.array([np.interp(xf, x, row) for row in a])
     return np.array([np.interp(xf, x, col) for col in tmp.T]).T
 
 
@@ -158,67 +265,201 @@ def centrelines(psi: np.ndarray):
     return u, v
 
 
+def solve_grids(re: float, grids, tol: float, log=log_print):
+    """Centrelines on each grid (each started from the last), and the seconds each took."""
+    lines, secs, state = {}, {}, None
+    for n in grids:
+        t0 = time.perf_counter()
+        psi0, om0 = (None, None) if state is None else (refine(state[0]), refine(state[1]))
+        state = steady(n, re, psi0, tol=tol, log=log, om0=om0)
+        lines[n] = centrelines(state[0])
+        secs[n] = time.perf_counter() - t0
+    return lines, secs
+
+
+def combine(lines: dict, grids):
+    """Per component: s on the finer-but-one grid, the three grids' values there (NaN
+    where not a node of the coarsest), the observed order (NaN likewise) and the order-2
+    Richardson extrapolation of the two finest."""
+    g0, g1, g2 = grids
+    out = {}
+    for comp in (0, 1):
+        s = np.arange(g1 + 1) / g1
+        f0 = np.full(g1 + 1, np.nan)
+        f0[::g1 // g0] = lines[g0][comp]
+        f1 = lines[g1][comp]
+        f2 = lines[g2][comp][::g2 // g1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = np.log(np.abs((f1 - f0) / (f2 - f1))) / np.log(g2 / g1)
+        p[[0, -1]] = np.nan                                  # boundary values: exact
+        ext = f2 + (f2 - f1) / ((g2 / g1) ** 2 - 1)
+        out["uv"[comp]] = dict(s=s, f0=f0, f1=f1, f2=f2, p=p, ext=ext)
+    return out
+
+
+def extremum(s, f, kind: str):
+    """The extremum (value, position) of the cubic spline (not-a-knot) through (s, f)."""
+    from scipy.interpolate import CubicSpline
+    cs = CubicSpline(s, f)
+    k = int(np.argmin(f) if kind == "min" else np.argmax(f))
+    roots = cs.derivative().roots()
+    roots = roots[(roots > s[max(k - 1, 0)]) & (roots < s[min(k + 1, len(s) - 1)])]
+    cand = np.concatenate([roots, [s[k]]])
+    vals = cs(cand)
+    best = int(np.argmin(vals) if kind == "min" else np.argmax(vals))
+    return float(vals[best]), float(cand[best])
+
+
+def ghia_points(re: int):
+    """Ghia's centreline tables at ``re`` from the package's copy: ((y, u), (x, v))."""
+    out = []
+    for name, coord in (("ghia1982_u_vertical_centreline.csv", "y"),
+                        ("ghia1982_v_horizontal_centreline.csv", "x")):
+        with open(DATA / name) as fh:
+            rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
+        c = np.array([float(r[coord]) for r in rows])
+        o = np.argsort(c)
+        out.append((c[o], np.array([float(r[f"Re{re}"]) for r in rows])[o]))
+    return tuple(out)
+
+
+def header(re, grids, tol, secs, what):
+    """The # lines that say how a file was made."""
+    orders = what.pop("orders")
+    return (f"# lid-driven cavity Re = {re}: streamfunction-vorticity, 2nd-order central "
+            f"differences, Thom's wall vorticity, U = 1, L = 1; steady discrete equations solved "
+            f"by Newton (sparse LU) to max |residual| < {tol:g}, grids {list(grids)} "
+            f"({', '.join(f'{n}: {secs[n]:.0f} s' for n in grids)} wall clock, one process on a "
+            f"shared 2-core machine)\n"
+            f"# converged = Richardson extrapolation (order 2) of N{grids[1]} and N{grids[2]}; "
+            f"observed_order = log2((N{grids[1]} - N{grids[0]}) / (N{grids[2]} - N{grids[1]})) "
+            f"at the nodes of N{grids[0]} (nan elsewhere); {orders}\n"
+            f"# {what['rows']}\n"
+            f"# computed by: python validation/reference/cavity_fd.py --re {re} --grids "
+            f"{' '.join(map(str, grids))} --tol {tol:g} (sphsim repository)\n")
+
+
+def write_files(re, grids, tol, secs, comb, out_dir: Path):
+    """cavity_fd_re<Re>_profile.csv (every node of the finer-but-one grid) and
+    cavity_fd_re<Re>.csv (Ghia's interior points, Ghia's value beside)."""
+    g0, g1, g2 = grids
+    p = np.concatenate([comb[c]["p"] for c in "uv"])
+    orders = (f"observed orders at interior points: median {np.nanmedian(p):.3f}, "
+              f"range {np.nanmin(p):.3f} to {np.nanmax(p):.3f}")
+    prof = out_dir / f"cavity_fd_re{re}_profile.csv"
+    with open(prof, "w", newline="") as fh:
+        fh.write(header(re, grids, tol, secs, {"orders": orders, "rows": (
+            f"rows: u(y) on x = 1/2 (component u, s = y) and v(x) on y = 1/2 (component v, "
+            f"s = x) at every node s = k/{g1}, walls included (boundary values)")}))
+        w = csv.writer(fh)
+        w.writerow(["component", "s", "converged", f"N{g0}", f"N{g1}", f"N{g2}",
+                    "observed_order"])
+        for c in "uv":
+            d = comb[c]
+            for k in range(len(d["s"])):
+                w.writerow([c, f"{d['s'][k]:.8f}"] + [
+                    f"{d[key][k]:.9f}" for key in ("ext", "f0", "f1", "f2")]
+                    + [f"{d['p'][k]:.4f}"])
+    (yg, ug), (xg, vg) = ghia_points(re)
+    pts = out_dir / f"cavity_fd_re{re}.csv"
+    with open(pts, "w", newline="") as fh:
+        fh.write(header(re, grids, tol, secs, {"orders": orders, "rows": (
+            "rows: Ghia's interior points (x = i/128, printed by Ghia to 4 decimals); "
+            "ghia = Ghia, Ghia & Shin (1982) at the same point")}))
+        w = csv.writer(fh)
+        w.writerow(["component", "s", "converged", f"N{g1}", f"N{g2}", "observed_order",
+                    "ghia"])
+        for c, s_pts, ref in (("u", yg, ug), ("v", xg, vg)):
+            d = comb[c]
+            for s, g in zip(s_pts[1:-1], ref[1:-1]):
+                k = int(np.rint(s * g1))
+                if abs(k / g1 - s) > 6e-4:
+                    raise SystemExit(f"Ghia's point {s} is not a node of N = {g1}")
+                w.writerow([c] + [f"{x:.6f}" for x in (s, d["ext"][k], d["f1"][k], d["f2"][k],
+                                                      d["p"][k], g)])
+    return prof, pts
+
+
+def report(re, grids, comb):
+    """Prints the observed orders, the extrema against Botella & Peyret, and Ghia's
+    deviation from the extrapolated solution at Ghia's points."""
+    for c in "uv":
+        p = comb[c]["p"]
+        print(f"  {c}: observed order at the {np.isfinite(p).sum()} interior nodes of "
+              f"N = {grids[0]}: median {np.nanmedian(p):.3f}, 10-90 % "
+              f"{np.nanpercentile(p, 10):.3f}-{np.nanpercentile(p, 90):.3f}, "
+              f"range {np.nanmin(p):.3f}-{np.nanmax(p):.3f}")
+        d = comb[c]
+        two = d["f1"] + (d["f1"] - d["f0"]) / 3          # order 2 from the two coarsest
+        print(f"     Richardson from N{grids[0]}, N{grids[1]} minus from N{grids[1]}, "
+              f"N{grids[2]}: max {np.nanmax(np.abs(two - d['ext'])):.1e} (an upper estimate "
+              f"of the latter's error)")
+    print(f"  extrema (cubic spline through the extrapolated profile, s = k/{grids[1]}):")
+    bp = BOTELLA_PEYRET.get(re, {})
+    for key, c, kind in (("u_min", "u", "min"), ("v_max", "v", "max"), ("v_min", "v", "min")):
+        d = comb[c]
+        val, pos = extremum(d["s"], d["ext"], kind)
+        on = {n: extremum(np.arange(len(f)) / (len(f) - 1), f, kind)[0]
+              for n, f in ((grids[1], d["f1"]), (grids[2], d["f2"]))}
+        line = (f"    {key}: {val:+.7f} at {pos:.5f} (N{grids[1]} {on[grids[1]]:+.7f}, "
+                f"N{grids[2]} {on[grids[2]]:+.7f})")
+        if key in bp:
+            line += (f"; Botella & Peyret {bp[key][0]:+.7f} at {bp[key][1]:.4f}: "
+                     f"difference {val - bp[key][0]:+.2e} at {pos - bp[key][1]:+.5f}")
+        print(line)
+    (yg, ug), (xg, vg) = ghia_points(re)
+    for c, s_pts, ref in (("u", yg, ug), ("v", xg, vg)):
+        d = comb[c]
+        k = np.rint(s_pts[1:-1] * grids[1]).astype(int)
+        dev = ref[1:-1] - d["ext"][k]
+        print(f"  Ghia − extrapolated ({c}): RMS {np.sqrt(np.mean(dev ** 2)):.4f}, "
+              f"max {np.abs(dev).max():.4f}")
+
+
+def read_profile(path: Path):
+    """The grids and the per-component columns of a profile file (for ``--report-only``)."""
+    with open(path) as fh:
+        text = fh.read().splitlines()
+    head = next(line for line in text if "grids [" in line)
+    grids = [int(g) for g in head.split("grids [")[1].split("]")[0].split(",")]
+    rows = list(csv.DictReader(line for line in text if not line.startswith("#")))
+    comb = {}
+    for c in "uv":
+        r = [x for x in rows if x["component"] == c]
+        col = {key: np.array([float(x[name]) for x in r]) for key, name in
+               (("s", "s"), ("ext", "converged"), ("f0", f"N{grids[0]}"),
+                ("f1", f"N{grids[1]}"), ("f2", f"N{grids[2]}"), ("p", "observed_order"))}
+        comb[c] = col
+    return grids, comb
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--re", type=int, default=100, choices=(100, 400, 1000))
-    ap.add_argument("--grids", type=int, nargs="+", default=(64, 128, 256),
-                    help="two or three grids, each twice the last (default 64 128 256)")
-    ap.add_argument("--tol", type=float, default=1e-7,
-                    help="steady when max |dω/dt| is below (default 1e-7)")
+    ap.add_argument("--re", type=int, default=100)
+    ap.add_argument("--grids", type=int, nargs=3, default=(128, 256, 512),
+                    help="three grids, each twice the last, all multiples of 128 "
+                         "(default 128 256 512)")
+    ap.add_argument("--tol", type=float, default=1e-9,
+                    help="Newton stops when max |residual| is below (default 1e-9)")
+    ap.add_argument("--out-dir", type=Path, default=DATA,
+                    help="where the two CSV files go (default: the package's data)")
+    ap.add_argument("--report-only", action="store_true",
+                    help="print the report from the profile file already in --out-dir")
     a = ap.parse_args(argv)
+    if a.report_only:
+        grids, comb = read_profile(a.out_dir / f"cavity_fd_re{a.re}_profile.csv")
+        print(f"Re = {a.re}, grids {grids} (from the profile file, 9 decimals):")
+        report(a.re, grids, comb)
+        return 0
     g = list(a.grids)
-    if len(g) not in (2, 3) or any(n2 != 2 * n1 for n1, n2 in zip(g, g[1:])):
-        ap.error("--grids: two or three grids, each twice the last (e.g. 128 256)")
-    if len(g) == 2:                     # no observed order; the scheme's 2 is assumed
-        g = [g[0]] + g
-    a.grids = g
-    (yg, ug), (xg, vg) = ghia(a.re)
-    lines, psi = {}, None
-    for n in sorted(set(a.grids)):
-        psi, _ = steady(n, a.re, None if psi is None else refine(psi), tol=a.tol)
-        lines[n] = centrelines(psi)
-    sols = [lines[n] for n in a.grids]
-    # values at Ghia's points on each grid (every point is a node of the two finer grids)
-    def at(k, pts, comp):
-        n = a.grids[k]
-        idx = np.rint(pts * n).astype(int)
-        ok = np.abs(idx / n - pts) < 6e-4          # Ghia print x = i/128 to 4 decimals
-        return np.where(ok, sols[k][comp][np.clip(idx, 0, n)], np.nan)
-    ratio = a.grids[2] / a.grids[1]
-    rows = []
-    for comp, pts, ref in ((0, yg, ug), (1, xg, vg)):
-        f0, f1, f2 = (at(k, pts, comp) for k in range(3))
-        d1, d2 = f1 - f0, f2 - f1
-        with np.errstate(divide="ignore", invalid="ignore"):
-            p = np.log(np.abs(d1 / d2)) / np.log(ratio) if len(lines) == 3 else np.nan * d2
-        ext = f2 + (f2 - f1) / (ratio ** 2 - 1)    # Richardson, the scheme's order 2
-        for k in range(1, len(pts) - 1):
-            rows.append(("uv"[comp], pts[k], ref[k], f1[k], f2[k], ext[k], p[k]))
-    out = DATA / f"cavity_fd_re{a.re}.csv"
-    with open(out, "w", newline="") as fh:
-        fh.write(f"# lid-driven cavity Re = {a.re}: streamfunction-vorticity, 2nd-order central "
-                 f"differences, Thom's wall vorticity, grids {sorted(set(a.grids))}, steady to max "
-                 f"|dω/dt| < {a.tol:g}; converged = Richardson extrapolation (order 2) of "
-                 f"the two finest; observed_order from three grids (nan where a point is "
-                 f"not a node of the coarsest, or with two grids); ghia = Ghia, Ghia & Shin "
-                 f"(1982) at the same point. Computed by validation/reference/cavity_fd.py "
-                 f"(sphsim repository)\n")
-        w = csv.writer(fh)
-        w.writerow(["component", "s", "converged", f"N{a.grids[1]}", f"N{a.grids[2]}",
-                    "observed_order", "ghia"])
-        for r in rows:
-            w.writerow([r[0]] + [f"{x:.6f}" for x in (r[1], r[5], r[3], r[4], r[6], r[2])])
-    print(f"\nRe = {a.re}: Ghia − extrapolated, at Ghia's interior points (written {out}):")
-    for comp in "uv":
-        rr = [r for r in rows if r[0] == comp]
-        dev = np.array([r[2] - r[5] for r in rr])
-        dN = np.array([r[3] - r[5] for r in rr])
-        print(f"  {comp}: " + " ".join(f"{d:+.4f}" for d in dev))
-        pp = np.array([r[6] for r in rr])
-        order = (f"observed orders {np.nanmedian(pp):.2f} (median)" if np.isfinite(pp).any()
-                 else "order 2 assumed")
-        print(f"     RMS {np.sqrt(np.mean(dev ** 2)):.4f}, max {np.max(np.abs(dev)):.4f}; "
-              f"the N = {a.grids[1]} grid's own: RMS {np.sqrt(np.mean(dN ** 2)):.4f}; {order}")
+    if any(n2 != 2 * n1 for n1, n2 in zip(g, g[1:])) or g[0] % 64:
+        ap.error("--grids: three grids, each twice the last, the first a multiple of 64")
+    t0 = time.perf_counter()
+    lines, secs = solve_grids(float(a.re), g, a.tol)
+    comb = combine(lines, g)
+    prof, pts = write_files(a.re, g, a.tol, secs, comb, a.out_dir)
+    print(f"\nRe = {a.re}, grids {g} ({time.perf_counter() - t0:.0f} s); wrote {prof} and {pts}")
+    report(a.re, g, comb)
     return 0
 
 
