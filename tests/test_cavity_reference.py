@@ -131,6 +131,15 @@ def test_cubic_is_exact_on_cubics_and_at_the_nodes():
     assert np.array_equal(cr.u_ref(1000, y), u)
 
 
+@pytest.mark.parametrize("re", cr.REYNOLDS)
+def test_cubic_interpolation_error_is_as_documented(re):
+    """The local cubic through every other node (h = 1/128) predicts the rest to e; at the
+    packaged spacing (h⁴: e / 16) that is within the module's stated bound, 1.3e-5 U."""
+    for s, f in cr.profile(re):
+        e = np.abs(cr.cubic(f[::2], s[1::2]) - f[1::2]).max()
+        assert 0 < e / 16 < 1.3e-5, (re, e / 16)
+
+
 def _independent_score(frames, re, dx):
     """The primary score by another route: bins by np.digitize, sums by np.bincount, the
     reference at each particle by its own cubic fit (np.polyfit through the four nearest
@@ -154,6 +163,7 @@ def _independent_score(frames, re, dx):
             b = np.digitize(s, edges)
             tot += np.bincount(b, weights=err, minlength=nbin)
             cnt += np.bincount(b, minlength=nbin)
+        out[f"count_{comp}"] = cnt
         mean = tot[cnt > 0] / cnt[cnt > 0]
         out[f"rms_{comp}"] = np.sqrt(np.mean(mean ** 2))
         out[f"max_{comp}"] = np.abs(mean).max()
@@ -178,8 +188,9 @@ def test_score_of_a_run_equals_an_independent_implementation(tiny_run):
     for key in ("rms_u", "max_u", "rms_v", "max_v"):
         assert abs(got[key] - ref[key]) < 1e-12, (key, got[key], ref[key])
         assert got[key] > 1e-3            # a young flow at nx = 20 is far from steady
-    # nx = 20: the columns x = 0.475 and 0.525 are in the band, every bin holds 2 per frame
-    assert np.all(got["profiles"]["u"]["count"] == 2 * len(frames))
+        assert np.array_equal(got["profiles"][key[-1]]["count"], ref[f"count_{key[-1]}"])
+    # nx = 20: the columns x = 0.475 and 0.525 are in the band, 2 particles a bin at t = 0
+    assert np.all(cr.fluid_score(frames[:1], 100, dx)["profiles"]["u"]["count"] == 2)
     last2 = cr.fluid_score(frames, 100, dx, window_frames=2)
     ref2 = _independent_score(frames[-2:], 100, dx)
     assert abs(last2["rms_u"] - ref2["rms_u"]) < 1e-12 and last2["n_frames"] == 2
@@ -187,19 +198,19 @@ def test_score_of_a_run_equals_an_independent_implementation(tiny_run):
 
 def _synthetic(re, dx, rng, offset=(0.0, 0.0), interp="cubic"):
     """A frame whose fluid particles in both bands carry the reference (by the package's
-    cubic, or linear between the nodes) plus ``offset``; distractors outside the bands
-    and wall particles inside them carry nonsense."""
+    cubic, or linear between the nodes) plus ``offset``; fluid distractors outside both
+    bands and wall particles inside the u band carry nonsense."""
     n = 400
     (y, u), (x, v) = cr.profile(re)
     f = {"cubic": cr.cubic, "linear": lambda nodes, s: np.interp(s, y, nodes)}[interp]
     s_u, s_v = rng.uniform(0, 1, n), rng.uniform(0, 1, n)
     off = rng.uniform(-0.749, 0.749, (2, n)) * dx
     pos = np.concatenate([np.c_[0.5 + off[0], s_u], np.c_[s_v, 0.5 + off[1]],
-                          np.c_[0.5 + rng.choice([-1, 1], n) * rng.uniform(0.76, 3, n) * dx,
-                                rng.uniform(0, 1, n)],
+                          0.5 + rng.choice([-1, 1], (n, 2)) * rng.uniform(0.76 * dx, 0.45,
+                                                                         (n, 2)),
                           np.c_[0.5 + off[0][:50], s_u[:50]]])
-    vel = np.concatenate([np.c_[f(u, s_u) + offset[0], rng.normal(size=n)],
-                          np.c_[rng.normal(size=n), f(v, s_v) + offset[1]],
+    band = pos[:2 * n]         # both components right: a particle can be in both bands
+    vel = np.concatenate([np.c_[f(u, band[:, 1]) + offset[0], f(v, band[:, 0]) + offset[1]],
                           rng.normal(size=(n + 50, 2)) + 5])
     kind = np.r_[np.zeros(3 * n, dtype=np.int8), np.ones(50, dtype=np.int8)]
     return {"position": pos, "velocity": vel, "kind": kind}

@@ -43,12 +43,14 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numba import njit
+
+from sphsim.cases.cavity_reference import cubic   # the package's interpolation; and sphsim
+from numba import njit                             # first, before Numba compiles anything  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 DATA = HERE.parent.parent / "src" / "sphsim" / "data"   # the package's reference data
 
-# Botella & Peyret (1998), Table 7/9 (Re = 100 from their Table 10 of extrema): the
+# Botella & Peyret (1998), Computers & Fluids 27:421-433, Chebyshev collocation: the
 # centreline extrema (value, position) of u(y) on x = ½ and v(x) on y = ½
 BOTELLA_PEYRET = {
     100: {"u_min": (-0.2140424, 0.4581), "v_max": (0.1795728, 0.2370),
@@ -407,6 +409,11 @@ def report(re, grids, comb):
             line += (f"; Botella & Peyret {bp[key][0]:+.7f} at {bp[key][1]:.4f}: "
                      f"difference {val - bp[key][0]:+.2e} at {pos - bp[key][1]:+.5f}")
         print(line)
+    for c in "uv":
+        f = comb[c]["ext"]
+        e = np.abs(cubic(f[::2], comb[c]["s"][1::2]) - f[1::2]).max()
+        print(f"  {c}: the package's local cubic through every other node misses the rest "
+              f"by up to {e:.2e}; at the full spacing (h⁴): about {e / 16:.1e}")
     (yg, ug), (xg, vg) = ghia_points(re)
     for c, s_pts, ref in (("u", yg, ug), ("v", xg, vg)):
         d = comb[c]

@@ -7,15 +7,19 @@ differences, Thom's wall vorticity, the steady discrete equations solved by Newt
 on 128², 256² and 512² grids, Richardson-extrapolated (order 2, the order observed) from the
 two finest. The package holds both centrelines, u(y) on x = ½ and v(x) on y = ½, at every
 node y = k/256 (``sphsim/data/cavity_fd_re<Re>_profile.csv``, each headed by how it was
-made), for Re = 100, 400 and 1000. Botella & Peyret's (1998) spectral extrema are matched to
-within 2·10⁻⁶ (Re = 100) and 1.2·10⁻⁵ (Re = 1000) in value (docs/cavity_reference.md).
+made), for Re = 100, 400 and 1000. Botella & Peyret's (1998) spectral centreline extrema
+are matched to within 3·10⁻⁷ (Re = 100) and 1·10⁻⁵ (Re = 1000) in value
+(docs/cavity_reference.md).
 
 Between the nodes the profiles are interpolated by the local cubic through the four nearest
 nodes (Lagrange; the end intervals use the four end nodes). Its error is at most
-(9/16)/24 h⁴ max|f''''| inside and h⁴ max|f''''|/24 in the end intervals, h = 1/256;
-measured by predicting every other node from the 1/128 nodes and scaling by 2⁻⁴, it is
-below 1·10⁻⁷ at Re = 100 and 400 and 2·10⁻⁶ at Re = 1000 (where the lid's boundary layer
-is thinnest), far below the scores it serves.
+(9/16)/24 h⁴ max|f''''| inside and h⁴ max|f''''|/24 in the end intervals, h = 1/256.
+Estimated from the profiles (max |f''''| from their fourth differences; or the error of
+predicting every other node from the 1/128 nodes, scaled by 2⁻⁴) it is at most 2·10⁻⁷ U at
+Re = 100, 2.3·10⁻⁶ at Re = 400 and 1.3·10⁻⁵ at Re = 1000 (u under the lid, where the
+boundary layer is thinnest): a hundred times below the scores it serves (10⁻³ and up).
+The reference's own error (Richardson from 128 and 256 against Richardson from 256 and 512,
+an upper estimate) is at most 2.4·10⁻⁶, 3.7·10⁻⁵ and 8.9·10⁻⁵ U at Re = 100, 400, 1000.
 
 The primary score (:func:`fluid_score`) compares the fluid particles themselves with the
 reference, with no interpolation of the particle field: every fluid particle within 0.75 dx
