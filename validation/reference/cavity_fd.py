@@ -24,13 +24,15 @@ points, x = i/128, is a node). The extrema of the extrapolated profiles (cubic s
 printed beside Botella & Peyret (1998), Computers & Fluids 27:421 (Chebyshev collocation).
 
 SciPy (sparse LU) besides NumPy and Numba; not part of the package. From the repository
-root (Re = 1000, grids 128, 256, 512: about 15 min on this machine, one core):
+root (grids 128, 256, 512: 2.3 to 3 min of CPU per Re, 1.9 GB; the 512² grid is most of it):
 
-    .venv/bin/python validation/reference/cavity_fd.py --re 1000
+    PYTHONPATH=src .venv/bin/python validation/reference/cavity_fd.py --re 1000
+    PYTHONPATH=src .venv/bin/python validation/reference/cavity_fd.py --re 1000 --report-only
 
 writes ``src/sphsim/data/cavity_fd_re<Re>.csv`` (at Ghia's interior points, Ghia beside)
 and ``src/sphsim/data/cavity_fd_re<Re>_profile.csv`` (both centrelines at every node of the
-finer-but-one grid), each headed by how it was made.
+finer-but-one grid), each headed by how it was made; ``--report-only`` prints the orders,
+extrema and errors again from the profile file.
 """
 from __future__ import annotations
 
@@ -44,8 +46,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from sphsim.cases.cavity_reference import cubic   # the package's interpolation; and sphsim
-from numba import njit                             # first, before Numba compiles anything  # noqa: E402
+# sphsim before Numba compiles anything (it sets the vector width); its interpolation
+from sphsim.cases.cavity_reference import cubic
+from numba import njit  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 DATA = HERE.parent.parent / "src" / "sphsim" / "data"   # the package's reference data

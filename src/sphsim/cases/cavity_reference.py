@@ -36,6 +36,8 @@ from importlib import resources
 
 import numpy as np
 
+from ..state import Kind
+
 REYNOLDS = (100, 400, 1000)
 BAND = 0.75            # half-width of the centreline band, in units of dx
 
@@ -133,7 +135,7 @@ def fluid_score(frames, re: float, dx: float, *, window_frames: int | None = Non
         vel = np.asarray(fr["velocity"], dtype=np.float64)
         if x.ndim != 2 or x.shape[1] != 2:
             raise ValueError("fluid_score: 2-D frames only")
-        fluid = np.asarray(fr["kind"]) == 0
+        fluid = np.asarray(fr["kind"]) == Kind.FLUID
         for c, across, along, nodes in (("u", 0, 1, u_nodes), ("v", 1, 0, v_nodes)):
             sel = fluid & (np.abs(x[:, across] - 0.5) < band * dx)
             s = x[sel, along]
