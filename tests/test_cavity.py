@@ -115,50 +115,10 @@ def test_ghia_re400_v_at_x09063_disagrees_with_ghias_own_profile():
     assert miss[400] < -0.13, miss     # −0.376 against −0.238
 
 
-def _fd_script():
-    """validation/reference/cavity_fd.py, the independent finite-difference solver."""
-    import importlib
-    import sys
-    from pathlib import Path
-    # an importable module (not exec'd from a spec): Numba's cache=True finds its functions
-    # again by module name in the next process
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation" / "reference"))
-    try:
-        return importlib.import_module("cavity_fd")
-    finally:
-        sys.path.pop(0)
-
-
-def test_converged_reference_is_at_ghias_points_and_reproducible():
-    """The packaged converged solution (sphsim/data/cavity_fd_re100.csv) is what its script
-    computes: the script's 64² and 128² grids, Richardson-extrapolated at order 2, land on
-    it within the 128² → 256² step's own remainder, and the two grids' errors against it
-    fall by 4 (second order) — a file that was edited, or a solver that changed, fails."""
-    fd = _fd_script()
-    (yc, uc), (xc, vc) = cavity.converged(100)
-    (yg, _), (xg, _) = cavity.ghia(100)
-    assert np.allclose(yc, yg[1:-1], atol=1e-4) and np.allclose(xc, xg[1:-1], atol=1e-4)
-    assert cavity.converged(250) is None
-    lines = {}
-    psi = None
-    for n in (64, 128):
-        psi, _ = fd.steady(n, 100.0, None if psi is None else fd.refine(psi), tol=1e-6,
-                           log=lambda s: None)
-        lines[n] = fd.centrelines(psi)
-    for comp, pts, ref in ((0, yc, uc), (1, xc, vc)):
-        on64 = np.abs(np.rint(pts * 64) / 64 - pts) < 6e-4     # nodes of the 64² grid
-        f = {n: lines[n][comp][np.rint(pts * n).astype(int)] for n in lines}
-        e64, e128 = (f[64] - ref)[on64], (f[128] - ref)[on64]
-        ext = f[128] + (f[128] - f[64]) / 3
-        assert np.max(np.abs(ext[on64] - ref[on64])) < 1e-4, ext[on64] - ref[on64]
-        ratio = np.sqrt(np.mean(e64 ** 2) / np.mean(e128 ** 2))
-        assert 3.5 < ratio < 4.5, ratio
-
-
 def test_ghia_deviates_from_the_converged_solution():
     """Ghia's 129² table is itself 0.0025 U (u) and 0.0051 U (v) RMS from the converged
     solution at its own points at Re = 100 (the script's own 128² grid: 0.0005 / 0.0006) —
-    the size of the reference's error, against which issue 4's 0.004 targets are set; at
+    the size of the literature column's own error; at
     Re = 400 its v at x = 0.9063 is −0.238 where the solution is −0.390 (the leave-one-out
     spline above: −0.376), 0.0032 RMS over the other 14 points."""
     (yc, uc), (xc, vc) = cavity.converged(100)

@@ -311,6 +311,8 @@ def write_validation(out_dir, *, re: float, window: float | None = None, stream=
     k = len(frames)
     c = centrelines(frames, h=h, kernel=kernel, re=re, walls=True)
     cf = c["fluid_only"] = centrelines(frames, h=h, kernel=kernel, re=re)
+    from .cavity_reference import fluid_score
+    pr = c["primary"] = fluid_score(frames, re, float(a["dx"]))
     c["times"] = [float(fr["time"]) for fr in frames]
     times = ", ".join(f"{fr['time']:.3f}" for fr in frames)
     with open(out / "centreline.csv", "w") as f:
@@ -327,6 +329,9 @@ def write_validation(out_dir, *, re: float, window: float | None = None, stream=
     print(f"cavity Re = {re:g}, nx = {a['config'].get('nx')}, mean of the {k} frames in the "
           f"last {window:g} s (t = {frames[0]['time']:.3f} … {frames[-1]['time']:.3f}):",
           file=stream)
+    print(f"  primary score, fluid particles against the converged solution: u "
+          f"{pr['rms_u']:.4f} (max {pr['max_u']:.4f}), v {pr['rms_v']:.4f} (max "
+          f"{pr['max_v']:.4f}) U", file=stream)
     print("  J^γ over fluid + walls at their velocity (as PySPH's post-processing)",
           file=stream)
     print(f"  u(y) at x = 0.5: RMS error {c['rms_u']:.4f} U, max {c['max_u']:.4f} U "
@@ -352,7 +357,7 @@ def _plot(c, frame, *, h, kernel, re, path):
     import matplotlib.pyplot as plt
 
     from ..operators import interpolate
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.8))
+    fig, ax = plt.subplots(1, 4, figsize=(20, 4.8))
     ax[0].plot(c["u_line"], c["line"], "-", label="sphsim (J^γ, fluid + walls)")
     ax[0].plot(c["ghia_u"], c["ghia_y"], "o", mfc="none", label="Ghia et al. (1982)")
     ax[0].set(xlabel="u / U", ylabel="y / L", title=f"u on x = 0.5 (RMS err {c['rms_u']:.4f})")
@@ -380,11 +385,27 @@ def _plot(c, frame, *, h, kernel, re, path):
     ax[2].set(aspect="equal", xlim=(0, 1), ylim=(0, 1), xlabel="x", ylabel="y",
               title=f"|u|, streamlines, t = {frame['time']:.2f}")
     fig.colorbar(im, ax=ax[2], label="|u| / U")
+    pr = c.get("primary")
+    if pr is not None:   # the primary score's binned errors along each line
+        for comp, lab in (("u", "u(y) on x = 0.5, against y"), ("v", "v(x) on y = 0.5, against x")):
+            prof = pr["profiles"][comp]
+            ax[3].plot(prof["s"], prof["error"], ".-", label=lab)
+        ax[3].axhline(0.0, color="k", lw=0.6)
+        ax[3].set(xlabel="position along the line", ylabel="error / U",
+                  title=f"fluid particles vs converged: RMS u {pr['rms_u']:.4f}, "
+                        f"v {pr['rms_v']:.4f}")
+        ax[3].legend()
+        ax[3].grid(alpha=0.3)
     fig.suptitle(f"sphsim lid-driven cavity, Re = {re:g}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
+
+# Targets of the primary score (fluid particles alone, against the converged solution):
+# the RMS over the bins, u and v each, in units of U
+PRIMARY_TARGETS = {(100, 50): 0.003, (100, 100): 0.0015, (100, 200): 0.001,
+                   (400, 100): 0.004, (1000, 100): 0.01, (1000, 200): 0.005}
 
 # RMS targets (u, v) in units of U against Ghia et al. for the J^γ (fluid + walls) score:
 # at nx = 50 within the spread of PySPH's own cavity (0.0075 / 0.0063), at nx = 100 below
@@ -408,6 +429,7 @@ def validate(result_dir, *, stream=None) -> list[dict]:
               file=stream or sys.stdout)
         return []
     c = write_validation(result_dir, re=re, stream=stream or io.StringIO())
+    rows = [_primary_row(c["primary"], re, cfg, res)]
     targets = TARGETS.get((int(re), int(cfg["nx"])))
     cv = c["vs_converged"]
     value = (f"{c['rms_u']:.4f} / {c['rms_v']:.4f} ({max(c['max_u'], c['max_v']):.3f}) "
@@ -415,7 +437,7 @@ def validate(result_dir, *, stream=None) -> list[dict]:
     if cv:
         value += (f" {{{cv['rms_u']:.4f} / {cv['rms_v']:.4f}; Ghia {cv['ghia_rms_u']:.4f} / "
                   f"{cv['ghia_rms_v']:.4f}}}")
-    return [{"validation": f"lid-driven cavity Re = {re:g} vs Ghia et al. (1982)",
+    return rows + [{"validation": f"lid-driven cavity Re = {re:g} vs Ghia et al. (1982)",
              "metric": "RMS error of u(x=0.5) / v(y=0.5), units of U (max); J^γ over fluid + "
                        "walls [fluid only] {against the converged finite-difference "
                        "solution, where packaged: sphsim; Ghia}",
@@ -426,6 +448,22 @@ def validate(result_dir, *, stream=None) -> list[dict]:
              "resolution": f"nx = {cfg['nx']}, h = {cfg['h_over_dx']} dx, "
                            f"t = {res.times[-1]:.1f}",
              "figure": str(Path(Path(result_dir).name) / f"cavity_re{int(re)}.png")}]
+
+
+def _primary_row(p: dict, re: float, cfg: dict, res) -> dict:
+    """The validation row of the primary score (:func:`cavity_reference.fluid_score`)."""
+    t = PRIMARY_TARGETS.get((int(re), int(cfg["nx"])))
+    return {"validation": f"lid-driven cavity Re = {re:g} vs the converged solution "
+                          "(fluid particles alone)",
+            "metric": "RMS (max) over dx-wide bins of the fluid particles' error within "
+                      "0.75 dx of each centreline, frames of the last second, units of U: "
+                      "u / v",
+            "value": f"{p['rms_u']:.4f} / {p['rms_v']:.4f} "
+                     f"({max(p['max_u'], p['max_v']):.4f})",
+            "target": "—" if t is None else f"≤ {t:g} each",
+            "pass": bool(t is None or (p["rms_u"] <= t and p["rms_v"] <= t)),
+            "resolution": f"nx = {cfg['nx']}, h = {cfg['h_over_dx']} dx, "
+                          f"t = {res.times[-1]:.1f}, {p['n_frames']} frames"}
 
 
 VALIDATIONS = {
