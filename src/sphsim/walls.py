@@ -3,13 +3,13 @@
 Geometry. :func:`box_walls` lays wall particles on a lattice of spacing ``dxw`` outside a
 rectangular fluid box, ``layers`` deep (enough that a fluid particle at the wall sees a full
 kernel support: layers = ceil(support·h / dxw), :func:`layers_for`). The seed's walls have
-twice the fluid's linear density, dxw = dx/2 (equations.md §2). Each wall particle has mass
+twice the fluid's linear density, dxw = dx/2 (§2). Each wall particle has mass
 ρ0 dxw^d, so that its volume tiles the wall region just as fluid volumes tile the fluid.
 
 Wall models (registry :data:`MODELS`, chosen by name; each documents what density and
 pressure wall particles carry and why):
 
-``lj`` — the seed's model (equations.md §2). Wall particles keep ρ = ρ0 and p = p(ρ0): they
+``lj`` — the seed's model (§2). Wall particles keep ρ = ρ0 and p = p(ρ0): they
     take part in the density rate (carrying the wall's velocity, so the continuity equation
     sees a solid, moving or not) and in the dissipative force (carrying the wall's velocity:
     that is what imposes no-slip and lets a lid drive the flow), but not in the pressure

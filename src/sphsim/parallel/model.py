@@ -82,12 +82,12 @@ class DistributedWCSPH(WCSPH):
         if type(self.wall).update is not WallModel.update:   # (a wall state: Adami's)
             self.dom.refresh(walls=(state.rho, state.p, self._u_visc))
 
-    def _sweep(self, state, acc, drho, do_force, do_drho, grad_c=None, u=None, du=None):
+    def _sweep(self, state, *, acc=None, drho=None, grad_c=None, u=None, u_shift=None):
         self._refresh_fluid(state)
-        more = tuple(a for a in (u, du) if a is not None)
+        more = tuple(a for a in (u, u_shift) if a is not None)
         if more:
             self.dom.refresh(fluid=more)
-        super()._sweep(state, acc, drho, do_force, do_drho, grad_c, u=u, du=du)
+        super()._sweep(state, acc=acc, drho=drho, grad_c=grad_c, u=u, u_shift=u_shift)
 
     def shepard_filter_density(self, state) -> None:
         from ..operators import J_gamma
