@@ -78,7 +78,8 @@ def _run_control(args) -> dict:
                               f"{args.threads!r}")
     return {"checkpoint_every": args.checkpoint_every,
             "checkpoint_seconds": args.checkpoint_seconds, "on_blowup": args.on_blowup,
-            "max_density_deviation": args.max_density_deviation, "threads": threads}
+            "max_density_deviation": args.max_density_deviation, "threads": threads,
+            "device": args.device, "precision": args.precision}
 
 
 def _exit_code(sim) -> int:
@@ -107,6 +108,9 @@ def _cmd_validate(args) -> int:
     """Run a case and compare it with its published reference."""
     from .runner import run_case
     from .validation import VALIDATIONS, run_all
+    if args.device != "cpu" and (args.case == "all" or args.case in VALIDATIONS and
+                                 args.case not in ("cavity", "dam_break")):
+        raise ConfigError("--device cuda: 'validate cavity' and 'validate dam_break' only")
     if args.case == "all":
         run_all(args.out or "validation", names=args.only.split(",") if args.only else None)
         return 0
@@ -206,6 +210,9 @@ def _add_run_control(p):
     p.add_argument("--threads", default="auto", metavar="N|auto",
                    help="threads to step with; auto (default): the faster of 1 and all "
                         "cores, measured as the run goes")
+    # a CUDA device (sphsim.gpu, the optional extra sphsim[gpu]); float32: device storage
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    p.add_argument("--precision", choices=("float64", "float32"), default="float64")
 
 
 def _add_case_args(p):

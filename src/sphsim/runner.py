@@ -67,7 +67,8 @@ def run_case(case: str, out_dir, *, config_file=None, overrides: dict | None = N
              progress: bool = True, progress_seconds: float = 5.0, stream=None,
              checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
              on_blowup: str = "stop", check_every: int = 1,
-             max_density_deviation: float = 0.10, threads="auto"):
+             max_density_deviation: float = 0.10, threads="auto", device: str = "cpu",
+             precision: str = "float64"):
     """Run ``case`` into ``out_dir``; returns the finished Simulation.
 
     ``t_end`` and ``steps`` override the case's end (both count from the run's start).
@@ -77,6 +78,7 @@ def run_case(case: str, out_dir, *, config_file=None, overrides: dict | None = N
     on bad input, before anything is written.
     """
     mod, cfg = configure(case, config_file=config_file, overrides=overrides)
+    _check_device(device, precision)
     if t_end is not None:
         cfg["t_end"] = _end_time(t_end)
     if steps is not None and steps < 0:
@@ -95,7 +97,8 @@ def run_case(case: str, out_dir, *, config_file=None, overrides: dict | None = N
                   progress=progress, progress_seconds=progress_seconds, stream=stream,
                   checkpoint_every=checkpoint_every, checkpoint_seconds=checkpoint_seconds,
                   on_blowup=on_blowup, check_every=check_every, header=True,
-                  max_density_deviation=max_density_deviation, threads=threads)
+                  max_density_deviation=max_density_deviation, threads=threads,
+                  device=device, precision=precision)
 
 
 def _end_time(t_end) -> float:
@@ -118,11 +121,13 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
                 progress: bool = True, progress_seconds: float = 5.0, stream=None,
                 checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
                 on_blowup: str = "stop", check_every: int = 1,
-                max_density_deviation: float = 0.10, threads="auto"):
+                max_density_deviation: float = 0.10, threads="auto", device: str = "cpu",
+                precision: str = "float64"):
     """Continue the run in ``out_dir`` from its checkpoint, to ``t_end`` / ``steps`` (counted
     from the run's start; default: the run's own). Frames written after the checkpoint's
     step are dropped first, so the result is the one an uninterrupted run writes."""
     out = Path(out_dir)
+    _check_device(device, precision)
     state, meta, _ = read_checkpoint(out)
     try:
         case = str(meta["case"])
@@ -167,25 +172,38 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
                   progress_seconds=progress_seconds, stream=stream,
                   checkpoint_every=checkpoint_every, checkpoint_seconds=checkpoint_seconds,
                   on_blowup=on_blowup, check_every=check_every, header=False,
-                  max_density_deviation=max_density_deviation, threads=threads)
+                  max_density_deviation=max_density_deviation, threads=threads,
+                  device=device, precision=precision)
+
+
+def _check_device(device, precision):
+    if device != "cpu" or precision != "float64":   # (sphsim.gpu: an optional extra)
+        from .gpu.drive import check_device
+        check_device(device, precision)
 
 
 def _drive(mod, cfg, setup, writer, meta, out, *, steps, progress, progress_seconds, stream,
            checkpoint_every, checkpoint_seconds, on_blowup, check_every, header,
-           max_density_deviation, threads):
+           max_density_deviation, threads, device="cpu", precision="float64"):
     stream = stream or sys.stderr
     if progress and header:
         print(f"sphsim: case {meta['case']} -> {out}", file=stream)
         for line in derived_lines(setup, cfg):
             print("  " + line, file=stream)
     shift = cfg.get("shifting", 0.0)
-    integ = StormerVerlet(setup.model, Shifting(A=shift) if shift else None,
-                          density_filter_every=cfg.get("density_filter", 0))
+    checker = HealthCheck
+    sim_kw = {"threads": threads, "reorder_every": cfg.get("reorder_every", 500)}
+    if device == "cuda":   # the same step on a CUDA device (sphsim.gpu.drive)
+        from .gpu.drive import device_parts
+        integ, checker, sim_kw = device_parts(setup, cfg, Shifting(A=shift) if shift else None,
+                                              precision)
+    else:
+        integ = StormerVerlet(setup.model, Shifting(A=shift) if shift else None,
+                              density_filter_every=cfg.get("density_filter", 0))
     sim = Simulation(setup.model, setup.state, dt=setup.dt, t_end=setup.t_end, steps=steps,
-                     integrator=integ, threads=threads,
-                     reorder_every=cfg.get("reorder_every", 500))
-    health = HealthCheck(rho0=setup.model.eos.rho0, domain=setup.domain, action=on_blowup,
-                         stream=stream, max_density_deviation=max_density_deviation)
+                     integrator=integ, **sim_kw)
+    health = checker(rho0=setup.model.eos.rho0, domain=setup.domain, action=on_blowup,
+                     stream=stream, max_density_deviation=max_density_deviation)
     health.start(sim.state)
     sim.add_callback(health, EverySteps(check_every), "health")
     sim.add_writer(lambda s: writer.write_frame(s.state), EveryTime(cfg["output_interval"]))
