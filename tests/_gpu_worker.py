@@ -5,6 +5,7 @@ suite must not see the simulator). Prints one JSON object on its last line.
     NUMBA_ENABLE_CUDASIM=1 python tests/_gpu_worker.py compare CASE NX STEPS [key=value ...]
     NUMBA_ENABLE_CUDASIM=1 python tests/_gpu_worker.py momentum
     NUMBA_ENABLE_CUDASIM=1 python tests/_gpu_worker.py health
+    NUMBA_ENABLE_CUDASIM=1 python tests/_gpu_worker.py batch '[["name", "compare", ...], ...]'
 """
 from __future__ import annotations
 
@@ -104,6 +105,49 @@ def health() -> dict:
     return out
 
 
+def cli(root) -> dict:
+    """``sphsim run`` / ``resume`` with --device cuda (the fluid re-sorted on the device every
+    2 steps): a run stopped at step 4 and resumed to 8 against one run to 8, and against the
+    CPU run to 8. Returns the exit codes and the final frames' differences."""
+    from pathlib import Path
+
+    from sphsim.cli import main as sphsim
+    from sphsim.io import open_result
+    args = ["taylor_green", "--nx", "6", "--set", "h_over_dx=1.0", "--set", "reorder_every=2",
+            "--quiet"]
+    root = Path(root)
+    rc = [sphsim(["run", *args, "--steps", "4", "--out", str(root / "a"), "--device", "cuda"]),
+          sphsim(["resume", str(root / "a"), "--steps", "8", "--device", "cuda", "--quiet"]),
+          sphsim(["run", *args, "--steps", "8", "--out", str(root / "b"), "--device", "cuda"]),
+          sphsim(["run", *args, "--steps", "8", "--out", str(root / "c")])]
+    f = {k: open_result(root / k).frame(-1) for k in "abc"}
+    same = all(np.array_equal(f["a"][q], f["b"][q])
+               for q in ("position", "velocity", "density", "pressure"))
+    dcpu = max(float(np.abs(f["b"][q] - f["c"][q]).max() / max(np.abs(f["c"][q]).max(), 1e-300))
+               for q in ("position", "velocity", "density"))
+    steps = [int(open_result(root / k).steps[-1]) for k in "abc"]
+    return {"rc": rc, "resume_identical": bool(same), "vs_cpu": dcpu, "steps": steps}
+
+
+def batch(jobs) -> dict:
+    import tempfile
+    out = {}
+    for name, cmd, *a in jobs:
+        t0 = time.process_time()
+        if cmd == "compare":
+            over = dict(x.split("=", 1) for x in a[3:])
+            prec = over.pop("precision", "float64")
+            r = compare(a[0], int(a[1]), int(a[2]), over, prec)
+        elif cmd == "cli":
+            with tempfile.TemporaryDirectory() as d:
+                r = cli(d)
+        else:
+            r = {"momentum": momentum, "health": health}[cmd]()
+        r["cpu_s"] = time.process_time() - t0
+        out[name] = r
+    return out
+
+
 def main(argv):
     t0 = time.process_time()
     cmd = argv[0]
@@ -115,6 +159,8 @@ def main(argv):
         res = momentum()
     elif cmd == "health":
         res = health()
+    elif cmd == "batch":
+        res = batch(json.loads(argv[1]))
     else:
         raise SystemExit(f"unknown command {cmd}")
     res["cpu_s"] = time.process_time() - t0
