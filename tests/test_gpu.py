@@ -14,7 +14,7 @@ runs each thread as Python, so the cases are tiny and cover each feature once:
 couette, hydrostatic, cavity3d and dam_break3d add no feature to these and are left out
 (the simulator's time; each agrees to 1e-14 when run by hand through the same worker).
 taylor_green3d runs 6 steps, the others 20. h = dx where the case allows it (fewer
-neighbours; the same code). Skipped where numba-cuda is not installed (the optional extra).
+neighbours; the same code). Skipped where numba-cuda is not installed.
 """
 import json
 import os
@@ -24,7 +24,8 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("numba.cuda", reason="numba-cuda (the gpu extra) is not installed")
+pytest.importorskip("numba_cuda", reason="numba-cuda (in the test and gpu extras) is not "
+                    "installed")
 
 ROOT = Path(__file__).resolve().parents[1]
 H1 = "h_over_dx=1.0"

@@ -30,6 +30,7 @@ PRECISIONS = ("float64", "float32")
 
 def _cuda():
     try:
+        import numba_cuda  # noqa: F401  (not numba's deprecated built-in CUDA target)
         from numba import cuda
     except ImportError:
         raise ConfigError("--device cuda needs numba-cuda: pip install 'sphsim[gpu]'") from None
