@@ -175,8 +175,8 @@ class DeviceStepper:
 
     def step(self, state, dt: float) -> None:
         """Advance the device state by δt; the host ``state``'s time and step count on."""
-        if state is not self._host:
-            self.upload(state)
+        if state is not self._host:   # (a state swapped in by the caller)
+            self.initialize(state)
         m = self.model
         nf = self.nf
         bn = blocks(nf)

@@ -78,7 +78,10 @@ def _make_sweep(spec, BODY, BREAKS, FRCOEFS):
     @cuda.jit
     def sweep(x, u, u_visc, m, rho, P, R, V, Ri, n_fluid, cnt, nbr, L, h, nu, visc_scale,
               k, D, r0, wall_n, wall_d, d_min, delta_dc, delta_g, du, g, acc, drho, grad_c):
-        # (29 parameters: the arrays and constants of the CPU sweep, each read per pair)
+        # (29 parameters: the arrays and constants of the CPU sweep, each read per pair;
+        # one function of ~150 lines, as the CPU sweep: the same body, term for term, so
+        # that the two can be read side by side — split, the row's sums would have to
+        # travel between functions)
         for a in range(cuda.grid(1), n_fluid, cuda.gridsize(1)):
             hinv = 1.0 / h
             frnorm = hinv ** (DIM + 2)
