@@ -104,7 +104,8 @@ def _run_control(args) -> dict:
                               f"{args.threads!r}")
     return {"checkpoint_every": args.checkpoint_every,
             "checkpoint_seconds": args.checkpoint_seconds, "on_blowup": args.on_blowup,
-            "max_density_deviation": args.max_density_deviation, "threads": threads}
+            "max_density_deviation": args.max_density_deviation, "threads": threads,
+            "device": args.device, "precision": args.precision}
 
 
 def _exit_code(sim) -> int:
@@ -141,6 +142,9 @@ def _cmd_validate(args) -> int:
     if parallel.world() is not None:
         raise ConfigError("'sphsim validate' runs in one process; under MPI, 'sphsim run' the "
                           "case, then score it in one process")
+    if args.device != "cpu" and args.case == "all":
+        raise ConfigError("--device cuda validates one case at a time: 'sphsim validate CASE "
+                          "--device cuda'")
     if args.case == "all":
         run_all(args.out or "validation", names=args.only.split(",") if args.only else None,
                 files=args.with_files)
@@ -243,6 +247,9 @@ def _add_run_control(p):
     p.add_argument("--threads", default="auto", metavar="N|auto",
                    help="threads to step with; auto (default): the faster of 1 and all "
                         "cores, measured as the run goes")
+    # a CUDA device (sphsim.gpu, the optional extra sphsim[gpu]); float32: device storage
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    p.add_argument("--precision", choices=("float64", "float32"), default="float64")
 
 
 def _add_case_args(p):

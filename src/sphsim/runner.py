@@ -89,7 +89,8 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
              progress: bool = True, progress_seconds: float = 5.0, stream=None,
              checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
              on_blowup: str = "stop", check_every: int = 1,
-             max_density_deviation: float = 0.10, threads="auto"):
+             max_density_deviation: float = 0.10, threads="auto", device: str = "cpu",
+             precision: str = "float64"):
     """Run ``case`` into ``out_dir``; returns the finished Simulation.
 
     ``t_end`` and ``steps`` override the case's end (both count from the run's start).
@@ -99,6 +100,7 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
     on bad input, before anything is written.
     """
     mod, cfg = configure(case, config_file=config_file, overrides=overrides)
+    _check_device(device, precision)
     if t_end is not None:
         cfg = mod.with_end_time(cfg, _end_time(t_end))
     if steps is not None and steps < 0:
@@ -118,7 +120,8 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
                   progress=progress, progress_seconds=progress_seconds, stream=stream,
                   checkpoint_every=checkpoint_every, checkpoint_seconds=checkpoint_seconds,
                   on_blowup=on_blowup, check_every=check_every, header=True,
-                  max_density_deviation=max_density_deviation, threads=threads)
+                  max_density_deviation=max_density_deviation, threads=threads,
+                  device=device, precision=precision)
 
 
 def _recorded(cfg: dict, setup) -> dict:
@@ -153,11 +156,13 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
                 progress: bool = True, progress_seconds: float = 5.0, stream=None,
                 checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
                 on_blowup: str = "stop", check_every: int = 1,
-                max_density_deviation: float = 0.10, threads="auto"):
+                max_density_deviation: float = 0.10, threads="auto", device: str = "cpu",
+                precision: str = "float64"):
     """Continue the run in ``out_dir`` from its checkpoint, to ``t_end`` / ``steps`` (counted
     from the run's start; default: the run's own). Frames written after the checkpoint's
     step are dropped first, so the result is the one an uninterrupted run writes."""
     out = Path(out_dir)
+    _check_device(device, precision)
     state, meta, _ = read_checkpoint(out)
     try:
         spec = str(meta["case"])
@@ -205,20 +210,31 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
                   progress_seconds=progress_seconds, stream=stream,
                   checkpoint_every=checkpoint_every, checkpoint_seconds=checkpoint_seconds,
                   on_blowup=on_blowup, check_every=check_every, header=False,
-                  max_density_deviation=max_density_deviation, threads=threads)
+                  max_density_deviation=max_density_deviation, threads=threads,
+                  device=device, precision=precision)
+
+
+def _check_device(device, precision):
+    if device != "cpu" or precision != "float64":   # (sphsim.gpu: an optional extra)
+        from .gpu.drive import check_device
+        check_device(device, precision)
 
 
 def _drive(mod, cfg, setup, writer, meta, out, *, steps, progress, progress_seconds, stream,
            checkpoint_every, checkpoint_seconds, on_blowup, check_every, header,
-           max_density_deviation, threads):
+           max_density_deviation, threads, device="cpu", precision="float64"):
     stream = stream or sys.stderr
     if progress and header:
         print(f"sphsim: case {meta['case']} -> {out}", file=stream)
         for line in derived_lines(setup, cfg):
             print("  " + line, file=stream)
-    sim = setup.simulation(steps=steps, threads=threads)
-    health = HealthCheck(rho0=setup.model.eos.rho0, domain=setup.domain, action=on_blowup,
-                         stream=stream, max_density_deviation=max_density_deviation)
+    if device == "cuda":   # the same step on a CUDA device (sphsim.gpu.drive)
+        from .gpu.drive import device_simulation
+        sim, checker = device_simulation(setup, steps, precision)
+    else:
+        sim, checker = setup.simulation(steps=steps, threads=threads), HealthCheck
+    health = checker(rho0=setup.model.eos.rho0, domain=setup.domain, action=on_blowup,
+                     stream=stream, max_density_deviation=max_density_deviation)
     health.start(sim.state)
     if setup.solids:   # before the health check: a stop then keeps the state before the leak
         sim.add_callback(LeakCheck(setup.solids, health), EverySteps(max(check_every, 10)),

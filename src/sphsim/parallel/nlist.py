@@ -26,6 +26,8 @@ from ..neighbors import (NeighborList, _bin, _counting_sort, _sorted_coords, _st
 __all__ = ["local_rows", "global_grid"]
 
 
+# A Numba kernel of 14 arguments: the sorted positions, the cell grid and the query and
+# output arrays, which Numba takes as separate arrays and scalars.
 @njit(cache=True, parallel=True)
 def _rows(xs, L, ncell, sub, r2max, start, qslots, qcells, locals_of_slot, counts, qoff,
           indices, fill, chunk):
