@@ -9,7 +9,9 @@ on the case's output interval, prints progress, and returns the finished
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from . import __version__
 from .case import Case, find
@@ -19,7 +21,30 @@ from .io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
 from .monitors import HealthCheck, LeakCheck
 from .simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter
 
-__all__ = ["configure", "check_case", "run_case", "resume_case", "derived_lines", "MAX_STEPS"]
+__all__ = ["RunControl", "configure", "check_case", "run_case", "resume_case",
+           "derived_lines", "MAX_STEPS"]
+
+@dataclass(kw_only=True)
+class RunControl:
+    """How a run is driven, beside its case: progress lines (every ``progress_seconds`` of
+    wall time, on ``stream``), checkpoints (every ``checkpoint_every`` steps and/or
+    ``checkpoint_seconds`` of wall time, and always at the end), the health check (every
+    ``check_every`` steps; ``on_blowup`` "stop" or "warn"; the density deviation allowed),
+    the thread count ("auto", or an int) and the device ("cpu" or "cuda", with its
+    ``precision``)."""
+
+    progress: bool = True
+    progress_seconds: float = 5.0
+    stream: Any = None
+    checkpoint_every: int | None = None
+    checkpoint_seconds: float | None = 600.0
+    on_blowup: str = "stop"
+    check_every: int = 1
+    max_density_deviation: float = 0.10
+    threads: Any = "auto"
+    device: str = "cpu"
+    precision: str = "float64"
+
 
 MAX_STEPS = 1e9   # years of stepping on this machine: a run asking for more is a mistake
 
@@ -86,21 +111,18 @@ def _checkpoint_meta(case, cfg, setup_dt, t_end, steps):
 
 def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
              steps: int | None = None, t_end: float | None = None, overwrite: bool = False,
-             progress: bool = True, progress_seconds: float = 5.0, stream=None,
-             checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
-             on_blowup: str = "stop", check_every: int = 1,
-             max_density_deviation: float = 0.10, threads="auto", device: str = "cpu",
-             precision: str = "float64"):
+             **control):
     """Run ``case`` into ``out_dir``; returns the finished Simulation.
 
-    ``t_end`` and ``steps`` override the case's end (both count from the run's start).
-    Checkpoints (``DIR/checkpoint.h5``) are written every ``checkpoint_every`` steps and/or
-    ``checkpoint_seconds`` of wall time, and always at the end (also after SIGINT or a
-    blow-up, from the last good state). Raises ConfigError / OutputError (one-line messages)
+    ``t_end`` and ``steps`` override the case's end (both count from the run's start);
+    ``control``: the fields of :class:`RunControl` (progress, checkpoints, health check,
+    threads, device). Checkpoints (``DIR/checkpoint.h5``) are also written after SIGINT or a
+    blow-up, from the last good state. Raises ConfigError / OutputError (one-line messages)
     on bad input, before anything is written.
     """
+    ctl = RunControl(**control)
     mod, cfg = configure(case, config_file=config_file, overrides=overrides)
-    _check_device(device, precision)
+    _check_device(ctl.device, ctl.precision)
     if t_end is not None:
         cfg = mod.with_end_time(cfg, _end_time(t_end))
     if steps is not None and steps < 0:
@@ -116,12 +138,7 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
                           dx=setup.model.dx, h=setup.model.h, config=_recorded(cfg, setup),
                           overwrite=overwrite)
     meta = _checkpoint_meta(mod, cfg, setup.dt, setup.t_end, steps)
-    return _drive(mod, cfg, setup, writer, meta, Path(out_dir), steps=steps,
-                  progress=progress, progress_seconds=progress_seconds, stream=stream,
-                  checkpoint_every=checkpoint_every, checkpoint_seconds=checkpoint_seconds,
-                  on_blowup=on_blowup, check_every=check_every, header=True,
-                  max_density_deviation=max_density_deviation, threads=threads,
-                  device=device, precision=precision)
+    return _drive(mod, cfg, setup, writer, meta, Path(out_dir), steps, ctl, fresh=True)
 
 
 def _recorded(cfg: dict, setup) -> dict:
@@ -153,16 +170,15 @@ def _check_setup(setup, case: str) -> None:
 
 
 def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None,
-                progress: bool = True, progress_seconds: float = 5.0, stream=None,
-                checkpoint_every: int | None = None, checkpoint_seconds: float | None = 600.0,
-                on_blowup: str = "stop", check_every: int = 1,
-                max_density_deviation: float = 0.10, threads="auto", device: str = "cpu",
-                precision: str = "float64"):
+                **control):
     """Continue the run in ``out_dir`` from its checkpoint, to ``t_end`` / ``steps`` (counted
-    from the run's start; default: the run's own). Frames written after the checkpoint's
-    step are dropped first, so the result is the one an uninterrupted run writes."""
+    from the run's start; default: the run's own); ``control`` as for :func:`run_case`.
+    Frames written after the checkpoint's step are dropped first, so the result is the one
+    an uninterrupted run writes."""
+    ctl = RunControl(**control)
+    stream = ctl.stream
     out = Path(out_dir)
-    _check_device(device, precision)
+    _check_device(ctl.device, ctl.precision)
     state, meta, _ = read_checkpoint(out)
     try:
         spec = str(meta["case"])
@@ -198,7 +214,7 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     writer.truncate_after_step(state.step)
     was = str(meta.get("vectors", ""))
     meta = _checkpoint_meta(mod, cfg, dt, setup.t_end, steps)
-    if progress:
+    if ctl.progress:
         print(f"sphsim: resuming {mod.name} in {out} at step {state.step}, t = {state.time:.6g}",
               file=stream or sys.stderr)
     if was and was.split()[0] != meta["vectors"].split()[0]:
@@ -206,12 +222,7 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
         print(f"sphsim: note: the run's sweeps were compiled with vectors {was}, this "
               f"resume's with {meta['vectors']}: it continues equal to round-off, not bit "
               "for bit", file=stream or sys.stderr)
-    return _drive(mod, cfg, setup, writer, meta, out, steps=steps, progress=progress,
-                  progress_seconds=progress_seconds, stream=stream,
-                  checkpoint_every=checkpoint_every, checkpoint_seconds=checkpoint_seconds,
-                  on_blowup=on_blowup, check_every=check_every, header=False,
-                  max_density_deviation=max_density_deviation, threads=threads,
-                  device=device, precision=precision)
+    return _drive(mod, cfg, setup, writer, meta, out, steps, ctl, fresh=False)
 
 
 def _check_device(device, precision):
@@ -220,45 +231,45 @@ def _check_device(device, precision):
         check_device(device, precision)
 
 
-def _drive(mod, cfg, setup, writer, meta, out, *, steps, progress, progress_seconds, stream,
-           checkpoint_every, checkpoint_seconds, on_blowup, check_every, header,
-           max_density_deviation, threads, device="cpu", precision="float64"):
-    stream = stream or sys.stderr
-    if progress and header:
+def _drive(mod, cfg, setup, writer, meta, out, steps, ctl: RunControl, *, fresh: bool):
+    """Step ``setup`` to its end with writers, checkpoints, probes, health and progress
+    (``fresh``: a new run, not a resumed one)."""
+    stream = ctl.stream or sys.stderr
+    if ctl.progress and fresh:
         print(f"sphsim: case {meta['case']} -> {out}", file=stream)
         for line in derived_lines(setup, cfg):
             print("  " + line, file=stream)
-    if device == "cuda":   # the same step on a CUDA device (sphsim.gpu.drive)
+    if ctl.device == "cuda":   # the same step on a CUDA device (sphsim.gpu.drive)
         from .gpu.drive import device_simulation
-        sim, checker = device_simulation(setup, steps, precision)
+        sim, checker = device_simulation(setup, steps, ctl.precision)
     else:
-        sim, checker = setup.simulation(steps=steps, threads=threads), HealthCheck
-    health = checker(rho0=setup.model.eos.rho0, domain=setup.domain, action=on_blowup,
-                     stream=stream, max_density_deviation=max_density_deviation)
+        sim, checker = setup.simulation(steps=steps, threads=ctl.threads), HealthCheck
+    health = checker(rho0=setup.model.eos.rho0, domain=setup.domain, action=ctl.on_blowup,
+                     stream=stream, max_density_deviation=ctl.max_density_deviation)
     health.start(sim.state)
     if setup.solids:   # before the health check: a stop then keeps the state before the leak
-        sim.add_callback(LeakCheck(setup.solids, health), EverySteps(max(check_every, 10)),
-                         "leak")
-    sim.add_callback(health, EverySteps(check_every), "health")
+        sim.add_callback(LeakCheck(setup.solids, health),
+                         EverySteps(max(ctl.check_every, 10)), "leak")
+    sim.add_callback(health, EverySteps(ctl.check_every), "health")
     sim.add_writer(lambda s: writer.write_frame(s.state), EveryTime(setup.output_interval))
     sim._last_written_step = writer.last_step  # a resumed run does not rewrite its frame
     probes = None
     if setup.probes:
         from .probes import ProbeSet
         probes = ProbeSet(setup.probes, out / "probes", model=setup.model,
-                          resume_step=None if header else sim.state.step)
+                          resume_step=None if fresh else sim.state.step)
         probes.attach(sim)
 
     def checkpoint(s):
         s.integrator.sync(s.state)
         write_checkpoint(out, s.state, meta=meta)
 
-    if checkpoint_every:
-        sim.add_callback(checkpoint, EverySteps(checkpoint_every), "checkpoint")
-    if checkpoint_seconds:
-        sim.add_callback(checkpoint, EveryWall(checkpoint_seconds), "checkpoint")
-    if progress:
-        sim.add_callback(ProgressPrinter(stream), EveryWall(progress_seconds), "progress")
+    if ctl.checkpoint_every:
+        sim.add_callback(checkpoint, EverySteps(ctl.checkpoint_every), "checkpoint")
+    if ctl.checkpoint_seconds:
+        sim.add_callback(checkpoint, EveryWall(ctl.checkpoint_seconds), "checkpoint")
+    if ctl.progress:
+        sim.add_callback(ProgressPrinter(stream), EveryWall(ctl.progress_seconds), "progress")
     complete = False
     try:
         reason = sim.run(final_write=False)
@@ -276,7 +287,7 @@ def _drive(mod, cfg, setup, writer, meta, out, *, steps, progress, progress_seco
         writer.close(complete=complete)
         if probes is not None:
             probes.close(sim)
-    if progress:
+    if ctl.progress:
         print(f"sphsim: stopped: {reason}; {sim.steps_taken} steps in "
               f"{sim.wall_time_stepping:.2f} s stepping "
               f"({sim.particle_steps_per_second / 1e6:.2f} M particle-steps/s"

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import signal
 import sys
+from dataclasses import fields
 import threading
 import time as _time
 import traceback
@@ -171,9 +172,13 @@ class DistributedSimulation(Simulation):
 # the keyword options of sphsim.runner.run_case / resume_case, with their defaults
 _RUN_OPTIONS = {"config_file": None, "overrides": None, "steps": None, "t_end": None,
                 "overwrite": False}
-_DRIVE_OPTIONS = {"progress": True, "progress_seconds": 5.0, "stream": None,
-                  "checkpoint_every": None, "checkpoint_seconds": 600.0, "on_blowup": "stop",
-                  "check_every": 1, "max_density_deviation": 0.10, "threads": "auto"}
+# the run-control options: those of sphsim.runner.RunControl, with its defaults
+_DRIVE_OPTIONS = {f.name: f.default for f in fields(_runner.RunControl)}
+
+
+def _one_device(o: dict) -> None:
+    if o.get("device", "cpu") != "cpu":
+        raise ConfigError("--device cuda runs in one process (not under mpiexec) for now")
 
 
 def _options(given: dict, allowed: dict) -> dict:
@@ -188,6 +193,7 @@ def run_case(case: str, out_dir, *, comm=None, **options):
     same keyword options, the same result."""
     comm = comm or world()
     o = _options(options, {**_RUN_OPTIONS, **_DRIVE_OPTIONS})
+    _one_device(o)
     steps = o["steps"]
     mod, cfg = _runner.configure(case, config_file=o["config_file"], overrides=o["overrides"])
     if o["t_end"] is not None:
@@ -216,6 +222,7 @@ def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | 
     whatever number wrote the checkpoint)."""
     comm = comm or world()
     d = _options(options, _DRIVE_OPTIONS)
+    _one_device(d)
     out = Path(out_dir)
     stream = d["stream"] or sys.stderr
     state, meta, _ = read_checkpoint(out)
