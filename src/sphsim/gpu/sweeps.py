@@ -2,7 +2,7 @@
 state, the per-particle factors and the Tait law — one thread per particle, no atomics.
 
 The pair terms are not rewritten here: the kernels call the scalar ``@njit`` functions of
-:mod:`sphsim.forces` (:func:`~sphsim.forces.pressure_pair`, ``viscous_pair``, ...),
+:mod:`sphsim.pairs` (:func:`~sphsim.pairs.pressure_pair`, ``viscous_pair``, ...),
 :mod:`sphsim.kernels` (``eval_fr_select``, ``eval_f``) and :mod:`sphsim.eos`, which
 numba-cuda compiles for the device from the same Python source (its typing context turns a
 CPU dispatcher met in device code into a device function). The gather of
@@ -25,11 +25,11 @@ import numpy as np
 from numba import cuda
 
 from ..eos import tait_density, tait_pressure
-from ..forces import (density_diffusion_pair, density_pair, mirror_factor, pressure_pair,
-                      transport_stress_pair, viscous_morris_pair, viscous_pair, wall_pair)
 from ..forces import _image  # (the minimum image with the axis' periodicity a constant)
 from ..kernels import eval_f, eval_fr_select
 from ..neighbors import min_image
+from ..pairs import (density_diffusion_pair, density_pair, mirror_factor, pressure_pair,
+                     transport_stress_pair, viscous_morris_pair, viscous_pair, wall_pair)
 from .launch import SIM
 
 if SIM:   # (the simulator runs kernels as Python: float() is the same conversion, 100× faster)
@@ -254,6 +254,7 @@ def _make_wall_state(breaks, coefs):
             c0 = eos[1]
             xi = eos[2]
             C = eos[3]
+            K = rho0 * c0 * c0   # (formed as the CPU's wall sweep forms it)
             hinv = 1.0 / h
             rmax2 = (breaks[breaks.shape[0] - 1] * h) ** 2
             g2 = g[2] if three else 0.0
@@ -287,13 +288,13 @@ def _make_wall_state(breaks, coefs):
             if sw > 0.0:
                 pw = sp / sw
                 p[w] = pw
-                rho[w] = tait_density(pw, rho0, c0, xi, C)
+                rho[w] = tait_density(pw, rho0, K, xi, C)
                 u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
                 u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
                 if three:
                     u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
             else:
-                p[w] = rho0 * c0 * c0 / xi * (1.0 + C)
+                p[w] = tait_pressure(rho0, rho0, K, xi, C)
                 rho[w] = rho0
                 for c in range(d):
                     u_visc[w, c] = u[w, c]
@@ -320,6 +321,7 @@ def factors(rho, m, p, k, n, P, R, V, Ri):
 
 @cuda.jit
 def tait_fluid(rho, p, n, rho0, c0, xi, C):
-    """p = Tait(ρ) over the fluid (:func:`sphsim.eos.tait_pressure`, the CPU's formula)."""
+    """p = Tait(ρ) over the fluid (:func:`sphsim.eos.tait_pressure`, K = ρ0·c0·c0 formed
+    as the CPU's fluid-pressure loop forms it)."""
     for a in range(cuda.grid(1), n, cuda.gridsize(1)):
-        p[a] = tait_pressure(rho[a], rho0, c0, xi, C)
+        p[a] = tait_pressure(rho[a], rho0, rho0 * c0 * c0, xi, C)
