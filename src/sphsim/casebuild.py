@@ -56,6 +56,8 @@ def build_from_document(case, doc: dict) -> Setup:
         motion = None
         if "motion" in sd:
             motion = _motion(sd["motion"], f"{key}.motion", r, dim, idx, name, base)
+            if motion.kind == "rotation":
+                motion.radius = float(np.linalg.norm(xw - motion.centre, axis=1).max())
         elif "velocity" in sd:
             v = r.vec(f"{key}.velocity", sd["velocity"], dim)
             motion = SolidMotion(idx, Constant(velocity=v), displace=False, name=name)
@@ -143,7 +145,8 @@ def _solid_particles(shape, dxw, thickness, walls, r, key):
 
 
 def _motion(m, key, r, dim, idx, name, base):
-    r.table(key, m, __import__("sphsim.casefile", fromlist=["MOTION_KEYS"]).MOTION_KEYS)
+    from .casefile import MOTION_KEYS
+    r.table(key, m, MOTION_KEYS)
     kind = r.string(f"{key}.type", m.get("type", "translation"), ("translation", "rotation"))
     law = r.string(f"{key}.law", m.get("law", ""), ("constant", "sinusoid", "ramped_sinusoid",
                                                     "table"))
@@ -241,8 +244,8 @@ def _velocity_scale(fl, r, g, x, u, dx, motions, t_end, derived):
     for mo in motions:
         ts = np.linspace(0.0, t_end, 401)
         sp = max(float(np.linalg.norm(mo.law(t)[1])) for t in ts)
-        if mo.kind == "rotation" and mo.x0 is None:
-            sp = sp * 1.0   # |ω| r: the radius is applied below, once the particles exist
+        if mo.kind == "rotation":   # |ω| times the solid's largest radius
+            sp *= getattr(mo, "radius", 0.0)
         parts.append((sp, f"the speed of solid '{mo.name}'"))
     parts = [p for p in parts if p[0] > 0]
     if not parts:
