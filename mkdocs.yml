@@ -67,6 +67,8 @@ nav:
       - Measure speed: howto/benchmarks.md
       - Look at a run (render): render.md
       - Make geometry: geometry.md
+      - Run on a cluster (MPI): mpi.md
+      - Run on a GPU: gpu.md
   - Reference:
       - Command line: reference/cli.md
       - Cases and their parameters: reference/cases.md
@@ -97,4 +99,5 @@ nav:
   - Validation:
       - Current results: validation.md
       - The cavity in depth: cavity_validation.md
+      - The cavity's converged reference: cavity_reference.md
   - Performance: performance.md

@@ -248,8 +248,11 @@ def _add_run_control(p):
                    help="threads to step with; auto (default): the faster of 1 and all "
                         "cores, measured as the run goes")
     # a CUDA device (sphsim.gpu, the optional extra sphsim[gpu]); float32: device storage
-    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
-    p.add_argument("--precision", choices=("float64", "float32"), default="float64")
+    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu",
+                   help="step on the CPU (default) or a CUDA GPU (the gpu extra; docs/gpu.md)")
+    p.add_argument("--precision", choices=("float64", "float32"), default="float64",
+                   help="with --device cuda: float32 storage of the gathered arrays, "
+                        "float64 sums (default float64)")
 
 
 def _add_case_args(p):
