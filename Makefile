@@ -10,7 +10,7 @@ OUT    ?= out
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet --prefer-binary -e '.[test,mpi]'
+	$(PY) -m pip install --quiet --prefer-binary -e '.[test,mpi,mesh]'
 	touch $(STAMP)
 
 # the flagship: lid-driven cavity, Re = 100, nx = 50 (about 20 s here), centrelines vs Ghia

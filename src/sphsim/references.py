@@ -61,6 +61,8 @@ def sloshing_frequency(length: float, depth: float, g: float) -> float:
 def crossing_period(t: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
     """The mean period of ``y(t)`` about its mean, from its up-crossings (linearly
     interpolated); returns (period, crossing times). NaN with fewer than two crossings."""
+    if y.size < 3:
+        return math.nan, np.empty(0)
     z = y - y.mean()
     i = np.nonzero((z[:-1] < 0) & (z[1:] >= 0))[0]
     tc = t[i] - z[i] * (t[i + 1] - t[i]) / (z[i + 1] - z[i])
@@ -210,7 +212,8 @@ class Convergence(Reference):
                             for ti in t])
         else:
             avg = y
-        return float(np.nanmax(avg))
+        finite = avg[np.isfinite(avg)]
+        return float(finite.max()) if finite.size else math.nan
 
     def compare(self, case, result_dir, *, stream=None):
         result_dir = Path(result_dir)
