@@ -414,6 +414,10 @@ class CaseFile(Case):
         doc = _deep_copy(self.doc)
         for layer in layers:
             for k, v in (layer or {}).items():
+                if k == "nx":
+                    raise ConfigError(f"a case file sets its resolution by dx: --set "
+                                      f"resolution.dx=VALUE (not --nx); {self.path} has dx = "
+                                      f"{self.doc['resolution']['dx']}")
                 _set_dotted(doc, k, v, self.r)
         if any(layers):
             _check_schema(doc, self.r)
