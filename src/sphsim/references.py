@@ -155,9 +155,9 @@ class WaveMaker(Reference):
 
     @staticmethod
     def _row(gname, xg, hs, Tm, ratio, kd, T, window):
-        err_h = abs(hs / ratio - 1) if math.isfinite(hs) else math.nan
-        err_t = abs(Tm / T - 1) if math.isfinite(Tm) else math.nan
-        ok = bool(err_h <= 0.05 and err_t <= 0.01)
+        err_h = hs / ratio - 1 if math.isfinite(hs) else math.nan    # signed: low < 0
+        err_t = Tm / T - 1 if math.isfinite(Tm) else math.nan
+        ok = bool(abs(err_h) <= 0.05 and abs(err_t) <= 0.01)
         return {"validation": f"wave flume gauge {gname} (x = {xg:g} m) vs Biesel's theory",
                 "metric": "H/S against 2(cosh 2kd − 1)/(sinh 2kd + 2kd); period against T",
                 "value": f"H/S {hs:.4f} vs {ratio:.4f} ({err_h:+.1%}); T {Tm:.4f} s vs "
