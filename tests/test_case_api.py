@@ -175,3 +175,33 @@ def test_translation_moves_and_sets_velocity():
     mo.apply(st, 0.25)
     assert np.allclose(st.x, [[0, 0], [1.1, 0.2]]) and np.allclose(st.u[1], 0, atol=1e-12)
     assert np.allclose(st.x[0], 0) and np.allclose(st.u[0], 0)
+
+
+def test_a_validation_run_that_blew_up_is_a_miss(tmp_path):
+    """Figures of a run cut short by a blow-up are not a result: every row is a miss and
+    says why (a fixed δt 200× the acoustic limit, forced, as in test_reliability)."""
+    from sphsim.validation import run_validation
+    rows = run_validation(find("poiseuille"), tmp_path / "p",
+                          {"nx": 10, "c0": 2.5e-3, "dt": 0.02, "accept_unstable_dt": True},
+                          name="p", steps=400, threads=1)
+    assert rows and all(r["stopped"].startswith("blow-up") for r in rows)
+    assert not any(r["pass"] for r in rows)
+    assert all("run stopped: blow-up" in r["value"] for r in rows)
+
+
+def test_convergence_refuses_runs_that_did_not_reach_their_end(tmp_path):
+    """The impact-pressure convergence compares finished runs only: a probe series from a
+    run whose result is not marked complete makes the row a miss, whatever the figures."""
+    from sphsim.references import Convergence
+    names = ("coarse", "fine")
+    for n in names:
+        (tmp_path / n / "probes").mkdir(parents=True)
+        (tmp_path / n / "probes" / "p.csv").write_text(
+            "# sphsim probe p: point\nstep,time,pressure\n0,0,1000\n1,0.001,1000\n")
+    ref = Convergence({"type": "convergence", "probe": "p", "column": "pressure",
+                       "window": 0.0, "tolerance": 0.1,
+                       "runs": {n: {"resolution.dx": 0.01} for n in names}}, 2)
+    rows = ref.compare(find("poiseuille"), tmp_path / "fine")
+    conv = [r for r in rows if "convergence" in r["validation"]]
+    assert len(conv) == 1 and "change 0.0%" in conv[0]["value"]
+    assert conv[0]["pass"] is False and "not at their end: coarse, fine" in conv[0]["value"]

@@ -94,6 +94,7 @@ viscous = "central"
 viscosity_correction = "none"
 lj_D = 0.0
 reorder_every = 500
+density_filter_every = 0
 
 [[solid]]
 name = "floor"
@@ -133,6 +134,9 @@ name = "e"
 t_end = 0.01
 dt = "auto"
 accept_unstable_dt = false
+max_density_deviation = 0.1
+device = "cpu"
+precision = "float64"
 
 [output]
 interval = 0.005
@@ -193,6 +197,8 @@ MALFORMED = {
     "unknown reference": (TANK + '\n[reference]\ntype = "oracle"\n', "reference"),
     "no velocity scale": (_replace("gravity = [0.0, -9.81]\n", ""), "fluid.velocity_scale"),
     "zero end time": (_replace("t_end = 0.05", "t_end = 0.0"), "run.t_end"),
+    "density bound past 1": (_replace("t_end = 0.05", "t_end = 0.05\nmax_density_deviation = 1.5"), "run.max_density_deviation"),
+    "negative filter period": (TANK + "\n[scheme]\ndensity_filter_every = -3\n", "scheme.density_filter_every"),
     "unknown periodic axis": (TANK + "\n[domain]\nperiodic = {w = 1.0}\n", "domain.periodic.w"),
     "point probe outside the dimension": (TANK + '\n[[probe]]\ntype = "point"\nat = [0.1, 0.1, 0.1]\n', "probe[0].at"),
 }
@@ -362,3 +368,35 @@ def test_the_hydrostatic_tank_as_a_case_file_is_the_builtin_case(tmp_path):
     # (fluid densities: a wall particle exactly one support from the fluid takes the
     # extrapolated state of a neighbour whose weight is 0 or an ulp above it)
     assert np.abs(a.state.rho[:nf] - b.state.rho[:nf]).max() <= 1e-9 * 1000.0
+
+
+def test_the_health_bound_is_the_files_unless_the_command_line_gives_one(tmp_path):
+    """``run.max_density_deviation`` sets the case's bound on |ρ/ρ0 − 1|, shown at start-up;
+    ``--max-density-deviation`` overrides it; without either it is the default 0.10."""
+    from sphsim.case import find as find_case
+    from sphsim.monitors import MAX_DENSITY_DEVIATION
+    from sphsim.runner import configure, derived_lines
+    plain = find_case(str(write(tmp_path, TANK, "plain.toml")))
+    assert plain.build(configure(plain)[1]).density_bound() == MAX_DENSITY_DEVIATION == 0.10
+    text = _replace("t_end = 0.05", "t_end = 0.05\nmax_density_deviation = 0.3")
+    case = find_case(str(write(tmp_path, text)))
+    setup = case.build(configure(case)[1])
+    assert setup.density_bound() == 0.3 and setup.density_bound(0.05) == 0.05
+    assert any(line.startswith("health: density deviation allowed 0.3")
+               for line in derived_lines(setup, {}))
+
+
+def test_a_case_file_asking_for_cuda_is_refused_in_one_line_without_a_device(tmp_path):
+    """``run.device = "cuda"`` is the case's own choice: with no device it stops before
+    anything is written (exit 2, one line), and ``--device cpu`` on the command line runs it
+    on the CPU. (CI has no GPU; with the CUDA simulator the device path is tests/test_gpu.py.)"""
+    p = write(tmp_path, _replace("t_end = 0.05", 't_end = 0.05\ndevice = "cuda"'))
+    r = cli("run", p, "--out", tmp_path / "gpu", "--steps", "2", "--quiet")
+    if r.returncode == 0:   # (a machine with a CUDA device and numba-cuda: it ran there)
+        assert (tmp_path / "gpu" / "result.h5").exists()
+        return
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "cuda" in r.stderr.lower(), r.stderr
+    assert not (tmp_path / "gpu" / "result.h5").exists()
+    r = cli("run", p, "--out", tmp_path / "cpu", "--steps", "2", "--quiet", "--device", "cpu")
+    assert r.returncode == 0, r.stderr

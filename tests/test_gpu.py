@@ -119,8 +119,9 @@ def test_no_device_is_a_one_line_error(tmp_path):
 
 
 def test_float32_needs_the_device(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "sphsim.cli", "run", "taylor_green", "--nx", "8",
+    p = subprocess.run([sys.executable, "-m", "sphsim.cli", "run", "taylor_green", "--nx", "16",
                         "--steps", "2", "--out", str(tmp_path / "r"), "--precision",
                         "float32"], env=_env(False), capture_output=True, text=True,
                        timeout=300)
     assert p.returncode == 2 and "--device cuda" in p.stderr
+    assert not (tmp_path / "r").exists()

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .config import ConfigError, Param, resolve
+from .monitors import MAX_DENSITY_DEVIATION
 
 __all__ = ["Case", "ModuleCase", "Setup", "Solid", "find", "names", "ENTRY_POINT_GROUP"]
 
@@ -70,7 +71,9 @@ class Setup:
     fluid must stay — the centres of the first wall layer (NaN: unbounded); ``solids``:
     shapes (:mod:`sphsim.geometry`) the fluid must not enter (the leak check);
     ``derived``: the derived parameters, and under ``"auto"`` how each automatic default
-    was derived (printed at start-up)."""
+    was derived (printed at start-up); ``max_density_deviation``: the case's bound on
+    |ρ/ρ0 − 1| for the health check (:mod:`sphsim.monitors`); ``device`` and ``precision``:
+    where the run steps unless the command line says (``cpu`` / ``cuda``, :mod:`sphsim.gpu`)."""
 
     state: Any
     model: Any
@@ -88,6 +91,14 @@ class Setup:
     solids: list = field(default_factory=list)
     motions: list = field(default_factory=list)
     probes: list = field(default_factory=list)
+    max_density_deviation: float = MAX_DENSITY_DEVIATION
+    device: str = "cpu"
+    precision: str = "float64"
+
+    def density_bound(self, requested: float | None = None) -> float:
+        """The density deviation |ρ/ρ0 − 1| past which the health check stops the run: the
+        one ``requested`` (the command line's), else the case's own."""
+        return self.max_density_deviation if requested is None else float(requested)
 
     def integrator(self):
         """The Störmer–Verlet integrator of this set-up (§3), with its shifting, density

@@ -11,6 +11,7 @@ from .case import Setup, Solid
 from .config import ConfigError
 from .eos import Tait
 from .model import WCSPH
+from .monitors import MAX_DENSITY_DEVIATION
 from .motion import Constant, SolidMotion, make_law
 from .state import Kind, ParticleState
 from .walls import MODELS, get_model, layers_for
@@ -114,7 +115,18 @@ def build_from_document(case, doc: dict) -> Setup:
                  output_interval=out_every, shifting=Shifting(A=A) if A else None,
                  reorder_every=r.num("scheme.reorder_every", sch.get("reorder_every", 500),
                                      integer=True, lo=0),
-                 derived=derived, solids=solids, motions=motions, probes=probes)
+                 density_filter_every=r.num("scheme.density_filter_every",
+                                            sch.get("density_filter_every", 0), integer=True,
+                                            lo=0),
+                 derived=derived, solids=solids, motions=motions, probes=probes,
+                 device=r.string("run.device", doc["run"].get("device", "cpu"),
+                                 ("cpu", "cuda")),
+                 precision=r.string("run.precision", doc["run"].get("precision", "float64"),
+                                    ("float64", "float32")),
+                 max_density_deviation=r.num("run.max_density_deviation",
+                                             doc["run"].get("max_density_deviation",
+                                                            MAX_DENSITY_DEVIATION),
+                                             positive=True, hi=0.99))
 
 
 def _periodic(dom, r, dim):

@@ -79,11 +79,17 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "viscosity_correction": ("str", False, "none (default), lattice, isotropic"),
         "lj_D": ("num", False, "Lennard-Jones strength [m²/s²] (default: the model's)"),
         "reorder_every": ("int", False, "steps between cell-order sorts (default 500)"),
+        "density_filter_every": ("int", False, "steps between Shepard density filters "
+                                               "(default 0: off)"),
     },
     "run": {
         "t_end": ("num", True, "simulated end time [s]"),
         "dt": ("num|auto", False, "fixed time step [s] (auto: the stability limit)"),
         "accept_unstable_dt": ("bool", False, "run a fixed dt above the stability limit"),
+        "max_density_deviation": ("num", False, "the health check's bound on |ρ/ρ0 − 1| "
+                                                "(default 0.10)"),
+        "device": ("str", False, "cpu (default) or cuda (the optional extra sphsim[gpu])"),
+        "precision": ("str", False, "float64 (default) or float32 storage on the device"),
     },
     "output": {
         "interval": ("num", True, "simulated time between output frames [s]"),

@@ -91,7 +91,7 @@ def _run_control(args) -> dict:
         raise ConfigError("--checkpoint-every must be ≥ 1 step")
     if args.checkpoint_seconds is not None and not args.checkpoint_seconds > 0:
         raise ConfigError("--checkpoint-seconds must be > 0")
-    if not 0 < args.max_density_deviation < 1:
+    if args.max_density_deviation is not None and not 0 < args.max_density_deviation < 1:
         raise ConfigError("--max-density-deviation must lie in (0, 1)")
     threads = args.threads
     if threads != "auto":
@@ -137,22 +137,23 @@ def _cmd_validate(args) -> int:
     """Run a case and compare it with its reference (the case's ``validate``); or run the
     named validation runs of the report (``all``, or a row name)."""
     from .runner import run_case
-    from .validation import run_all, validations
+    from .validation import run_all, stopped_early, validations
     from . import parallel
     if parallel.world() is not None:
         raise ConfigError("'sphsim validate' runs in one process; under MPI, 'sphsim run' the "
                           "case, then score it in one process")
-    if args.device != "cpu" and args.case == "all":
+    if args.device not in (None, "cpu") and args.case == "all":
         raise ConfigError("--device cuda validates one case at a time: 'sphsim validate CASE "
                           "--device cuda'")
     if args.case == "all":
-        run_all(args.out or "validation", names=args.only.split(",") if args.only else None,
-                files=args.with_files)
-        return 0
+        _, done = run_all(args.out or "validation",
+                          names=args.only.split(",") if args.only else None,
+                          files=args.with_files)
+        return _validation_exit(done, stopped_early)
     rows = validations()
     if args.case in rows and args.case not in _cases.names():
-        run_all(args.out or f"out/{args.case}", names=[args.case])
-        return 0
+        _, done = run_all(args.out or f"out/{args.case}", names=[args.case])
+        return _validation_exit(done, stopped_early)
     case = _cases.get(args.case)
     if not case.has_reference:
         raise ConfigError(f"case '{case.name}' has no reference to validate against "
@@ -173,6 +174,16 @@ def _cmd_validate(args) -> int:
     print(f"  wall time {sim.wall_time_stepping:.1f} s stepping, "
           f"{sim.particle_steps_per_second / 1e6:.2f} M particle-steps/s, "
           f"{sim.state.step} steps, stopped: {sim.stop_reason}")
+    return 0
+
+
+def _validation_exit(rows, stopped_early) -> int:
+    """Exit 3 when a validation run stopped before its end (its rows are misses)."""
+    early = sorted({r["name"] for r in rows if stopped_early(r.get("stopped"))})
+    if early:
+        print(f"sphsim: error: validation runs stopped before their end: {', '.join(early)}",
+              file=sys.stderr)
+        return EXIT_BLOWUP
     return 0
 
 
@@ -242,17 +253,19 @@ def _add_run_control(p):
     p.add_argument("--on-blowup", choices=("stop", "warn"), default="stop",
                    help="on NaN/Inf, a density deviation or a leak: stop (exit 3) or warn "
                         "and go on (NaN/Inf stops either way)")
-    p.add_argument("--max-density-deviation", type=float, default=0.10, metavar="F",
-                   help="blow-up when |rho/rho0 - 1| exceeds F (default 0.10)")
+    p.add_argument("--max-density-deviation", type=float, default=None, metavar="F",
+                   help="blow-up when |rho/rho0 - 1| exceeds F (default: the case's, "
+                        "0.10 unless its file sets run.max_density_deviation)")
     p.add_argument("--threads", default="auto", metavar="N|auto",
                    help="threads to step with; auto (default): the faster of 1 and all "
                         "cores, measured as the run goes")
     # a CUDA device (sphsim.gpu, the optional extra sphsim[gpu]); float32: device storage
-    p.add_argument("--device", choices=("cpu", "cuda"), default="cpu",
-                   help="step on the CPU (default) or a CUDA GPU (the gpu extra; docs/gpu.md)")
-    p.add_argument("--precision", choices=("float64", "float32"), default="float64",
+    p.add_argument("--device", choices=("cpu", "cuda"), default=None,
+                   help="step on the CPU or a CUDA GPU (the gpu extra; docs/gpu.md); default: "
+                        "the case's, cpu unless its file sets run.device")
+    p.add_argument("--precision", choices=("float64", "float32"), default=None,
                    help="with --device cuda: float32 storage of the gathered arrays, "
-                        "float64 sums (default float64)")
+                        "float64 sums (default: the case's, float64)")
 
 
 def _add_case_args(p):

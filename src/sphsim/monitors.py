@@ -54,10 +54,16 @@ def scan(x, u, rho, n, rho0, max_dev, lo, hi):
     return _OK, -1, -1, 0.0
 
 
+# the density deviation |ρ/ρ0 − 1| a weakly compressible run stays within (Mach ≈ 0.1 gives
+# about 1 %): past it the health check calls the run a blow-up, unless a case sets its own
+MAX_DENSITY_DEVIATION = 0.10
+
+
 class HealthCheck:
     """Stop (or warn) on NaN/Inf, a density deviation or a particle outside the domain."""
 
-    def __init__(self, *, rho0: float, domain=None, max_density_deviation: float = 0.10,
+    def __init__(self, *, rho0: float, domain=None,
+                 max_density_deviation: float = MAX_DENSITY_DEVIATION,
                  action: str = "stop", stream=None):
         if action not in ("stop", "warn"):
             raise ValueError(f"action must be 'stop' or 'warn', got {action!r}")

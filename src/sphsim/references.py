@@ -80,6 +80,15 @@ def _probe(result_dir, name):
     return cols, data
 
 
+def _finished(result_dir) -> bool:
+    """Whether the run in ``result_dir`` reached its end (its result is marked complete)."""
+    from .io import OutputError, open_result
+    try:
+        return bool(open_result(result_dir).complete)
+    except (OutputError, OSError):   # (no readable result: not a finished run)
+        return False
+
+
 def _num(ref, key, where, positive=True):
     v = ref.get(key)
     if isinstance(v, bool) or not isinstance(v, (int, float)) or (positive and not v > 0):
@@ -225,20 +234,25 @@ class Convergence(Reference):
                  "metric": f"maximum of the probe averaged over {self.t.get('window', 0)} s",
                  "value": f"{mine:.5g}", "target": "—", "pass": True,
                  "resolution": result_dir.name}]
-        peaks = {}
+        peaks, unfinished = {}, []
         for n in names:
             sib = result_dir.parent / n
             if (sib / "probes").exists():
                 peaks[n] = self.peak(sib)
+                if not _finished(sib):
+                    unfinished.append(n)
         if len(peaks) >= 2 and result_dir.name == names[-1] and names[-2] in peaks:
             a, b = peaks[names[-2]], peaks[names[-1]]
             rel = abs(b - a) / abs(b)
+            value = ", ".join(f"{n} {peaks[n]:.5g}" for n in names if n in peaks)
+            value += f"; change {rel:.1%}"
+            if unfinished:   # a peak of a run cut short is not a result
+                value += f" (not at their end: {', '.join(unfinished)})"
             rows.append({"validation": f"{case.name}: impact-pressure convergence",
                          "metric": "relative change of the peak between the two finest "
                                    "resolutions",
-                         "value": ", ".join(f"{n} {peaks[n]:.5g}" for n in names
-                                            if n in peaks) + f"; change {rel:.1%}",
-                         "target": f"≤ {tol:.0%}", "pass": bool(rel <= tol),
+                         "value": value, "target": f"≤ {tol:.0%}",
+                         "pass": bool(rel <= tol) and not unfinished,
                          "resolution": " → ".join(n for n in names if n in peaks)})
         if stream is not None:
             for r in rows:

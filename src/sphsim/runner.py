@@ -18,7 +18,7 @@ from .case import Case, find
 from .compilation import vector_setting
 from .config import ConfigError, load_toml
 from .io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
-from .monitors import HealthCheck, LeakCheck
+from .monitors import MAX_DENSITY_DEVIATION, HealthCheck, LeakCheck
 from .simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter
 
 __all__ = ["RunControl", "configure", "check_case", "run_case", "resume_case",
@@ -40,10 +40,18 @@ class RunControl:
     checkpoint_seconds: float | None = 600.0
     on_blowup: str = "stop"
     check_every: int = 1
-    max_density_deviation: float = 0.10
+    max_density_deviation: float | None = None   # None: the case's (Setup.density_bound)
     threads: Any = "auto"
-    device: str = "cpu"
-    precision: str = "float64"
+    device: str | None = None       # None: the case's (Setup.device, "cpu" by default)
+    precision: str | None = None    # None: the case's (Setup.precision)
+
+    def resolve(self, setup) -> None:
+        """Fill what the command line left to the case: its device and precision, checked
+        (a missing device or driver is a ConfigError, before anything is written)."""
+        self.device = self.device or setup.device
+        self.precision = self.precision or (setup.precision if self.device == setup.device
+                                            else "float64")
+        _check_device(self.device, self.precision)
 
 
 MAX_STEPS = 1e9   # years of stepping on this machine: a run asking for more is a mistake
@@ -88,6 +96,9 @@ def derived_lines(setup, cfg) -> list[str]:
             for mo in setup.motions))
     if setup.probes:
         lines.append("probes: " + ", ".join(p.describe() for p in setup.probes))
+    if setup.max_density_deviation != MAX_DENSITY_DEVIATION:
+        lines.append(f"health: density deviation allowed {setup.max_density_deviation:g} "
+                     f"(the case's; default {MAX_DENSITY_DEVIATION:g})")
     return lines
 
 
@@ -122,13 +133,15 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
     """
     ctl = RunControl(**control)
     mod, cfg = configure(case, config_file=config_file, overrides=overrides)
-    _check_device(ctl.device, ctl.precision)
+    if ctl.device is not None:
+        _check_device(ctl.device, ctl.precision or "float64")
     if t_end is not None:
         cfg = mod.with_end_time(cfg, _end_time(t_end))
     if steps is not None and steps < 0:
         raise ConfigError(f"--steps must be ≥ 0, got {steps}")
     setup = mod.build(cfg)
     _check_setup(setup, mod.name)
+    ctl.resolve(setup)
     planned = setup.t_end / setup.dt if steps is None else steps
     if planned > MAX_STEPS:
         raise ConfigError(f"this run would take {planned:.3g} steps (dt = {setup.dt:.3g} s, set "
@@ -178,7 +191,8 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     ctl = RunControl(**control)
     stream = ctl.stream
     out = Path(out_dir)
-    _check_device(ctl.device, ctl.precision)
+    if ctl.device is not None:
+        _check_device(ctl.device, ctl.precision or "float64")
     state, meta, _ = read_checkpoint(out)
     try:
         spec = str(meta["case"])
@@ -201,6 +215,7 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
         raise OutputError(f"checkpoint in '{out}' does not match its case's particle set")
     setup.state = state
     setup.dt = dt
+    ctl.resolve(setup)
     if steps is None and t_end is None:
         steps = meta.get("steps")   # the run's own end; an explicit --t-end replaces both
     by_steps = steps is not None and state.step >= steps
@@ -245,7 +260,7 @@ def _drive(mod, cfg, setup, writer, meta, out, steps, ctl: RunControl, *, fresh:
     else:
         sim, checker = setup.simulation(steps=steps, threads=ctl.threads), HealthCheck
     health = checker(rho0=setup.model.eos.rho0, domain=setup.domain, action=ctl.on_blowup,
-                     stream=stream, max_density_deviation=ctl.max_density_deviation)
+                     stream=stream, max_density_deviation=setup.density_bound(ctl.max_density_deviation))
     health.start(sim.state)
     if setup.solids:   # before the health check: a stop then keeps the state before the leak
         sim.add_callback(LeakCheck(setup.solids, health),

@@ -17,7 +17,7 @@ from .case import find, names as case_names
 from .config import ConfigError
 from .runner import run_case
 
-__all__ = ["validations", "run_all", "run_one", "run_validation"]
+__all__ = ["validations", "run_all", "run_one", "run_validation", "stopped_early"]
 
 
 def validations(files=()) -> dict:
@@ -40,10 +40,21 @@ def run_validation(case, out: Path, overrides: dict, *, name: str, stream=None,
     sim = run_case(case, out, overrides=overrides, overwrite=True, progress=False, **kw)
     wall = time.perf_counter() - t0
     rows = case.validate(out, stream=stream or io.StringIO())
+    early = stopped_early(sim.stop_reason)
     for r in rows:
         r.update(name=name, wall_s=wall, pss=sim.particle_steps_per_second,
                  stopped=sim.stop_reason)
+        if early:   # a run that did not reach its end validates nothing
+            r["pass"] = False
+            r["value"] = f"{r['value']} (run stopped: {sim.stop_reason})"
     return rows
+
+
+def stopped_early(reason: str | None) -> bool:
+    """Whether a run's stop ``reason`` means it did not reach its planned end (a blow-up
+    or an interruption), so that its figures are not a result."""
+    r = reason or ""
+    return r == "interrupted" or r.startswith("blow-up")
 
 
 # The peer's figures for the same comparisons: PySPH 1.0b2, measured on this project's
@@ -81,8 +92,10 @@ def run_one(name: str, root="validation", stream=None, files=()) -> list[dict]:
     return run_validation(case, root / name, over, name=name, stream=stream)
 
 
-def run_all(root="validation", names=None, stream=None, files=()) -> Path:
-    """Run the validations (all, or ``names``) and write ``root/report.md``."""
+def run_all(root="validation", names=None, stream=None, files=()) -> tuple[Path, list[dict]]:
+    """Run the validations (all, or ``names``) and write ``root/report.md``. A run that
+    stopped before its end (a blow-up) makes every row of it a miss, with the reason.
+    Returns the report's path and its rows."""
     import sys
     stream = stream or sys.stdout
     known = validations(files)
@@ -128,4 +141,4 @@ def run_all(root="validation", names=None, stream=None, files=()) -> Path:
     path = root / "report.md"
     path.write_text("\n".join(lines) + "\n")
     print(f"wrote {path}", file=stream)
-    return path
+    return path, rows

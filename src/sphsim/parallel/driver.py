@@ -176,8 +176,9 @@ _RUN_OPTIONS = {"config_file": None, "overrides": None, "steps": None, "t_end": 
 _DRIVE_OPTIONS = {f.name: f.default for f in fields(_runner.RunControl)}
 
 
-def _one_device(o: dict) -> None:
-    if o.get("device", "cpu") != "cpu":
+def _one_device(o: dict, setup=None) -> None:
+    device = o.get("device") or (setup.device if setup is not None else "cpu")
+    if device != "cpu":
         raise ConfigError("--device cuda runs in one process (not under mpiexec) for now")
 
 
@@ -266,6 +267,7 @@ def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | 
 
 
 def _check_distributable(setup, name: str) -> None:
+    _one_device({}, setup)
     """What the distributed driver does not do yet, refused in one line: solids that move
     or change their velocity, and probes (the leak check of a case's solids is skipped)."""
     from ..motion import Constant
@@ -322,7 +324,7 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
                                 reorder_every=setup.reorder_every)
     health = DistributedHealth(dom, HealthCheck(
         rho0=model.eos.rho0, domain=setup.domain, action=o["on_blowup"], stream=stream,
-        max_density_deviation=o["max_density_deviation"]))
+        max_density_deviation=setup.density_bound(o["max_density_deviation"])))
     health.start(sim.state)
     sim.add_callback(health, EverySteps(o["check_every"]), "health")
 
