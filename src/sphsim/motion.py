@@ -213,7 +213,9 @@ class SolidMotion:
         self.n0 = None
 
     def bind(self, state) -> None:
-        """Take the particles' reference positions (and normals) from ``state`` if not given."""
+        """Take the particles' reference positions (and normals) from ``state`` if not given
+        or bound already: bind to the set-up's state, the positions at s = 0 (a resumed run
+        binds before its state is replaced by the checkpoint's, whose solids have moved)."""
         if self.x0 is None:
             self.x0 = state.x[self.indices].copy()
         d = state.dim
@@ -225,27 +227,38 @@ class SolidMotion:
                 raise ConfigError(f"translation of '{self.name}' needs a {d}-component "
                                   f"motion, its law gives {s.size}")
         nrm = state.extra.get("wall_normal")
-        if nrm is not None and self.kind == "rotation":
+        if nrm is not None and self.kind == "rotation" and self.n0 is None:
             self.n0 = nrm[self.indices].copy()
 
-    def apply(self, state, t: float) -> None:
-        """Place the particles at time ``t`` and give them the motion's velocity."""
+    def apply(self, state, t: float, rows=None, which=None) -> None:
+        """Place the particles at time ``t`` and give them the motion's velocity.
+
+        ``rows``, ``which``: place only the state's rows ``rows``, which hold the solid's
+        particles ``which`` (positions in ``indices``) — a rank's share of the solid
+        (:mod:`sphsim.parallel`); default all, at ``indices``. Each particle gets the same
+        values either way: the rotation is evaluated over the whole solid and then taken
+        at ``which`` (a matrix product's rounding may depend on how many rows it has), the
+        rest is element-wise."""
         if self.x0 is None:
+            if rows is not None:
+                raise ValueError(f"motion of '{self.name}' must be bound to the whole state "
+                                 "before a part of it is placed")
             self.bind(state)
-        idx = self.indices
+        idx = self.indices if rows is None else rows
+        sel = slice(None) if which is None else which
         s, v = self.law(t)
         if self.kind == "translation":
             if self.displace:
-                state.x[idx] = self.x0 + s
+                state.x[idx] = self.x0[sel] + s
             state.u[idx] = v
             return
         theta, omega = float(s[0]), float(v[0])
         c = self.centre
         if self.displace:
             R = _rotation(theta, self.axis)
-            state.x[idx] = c + (self.x0 - c) @ R.T
+            state.x[idx] = (c + (self.x0 - c) @ R.T)[sel]
             if self.n0 is not None:
-                state.extra["wall_normal"][idx] = self.n0 @ R.T
+                state.extra["wall_normal"][idx] = (self.n0 @ R.T)[sel]
         r = state.x[idx] - c
         if self.axis is None:
             state.u[idx, 0] = -omega * r[:, 1]

@@ -54,14 +54,28 @@ class Probe:
         return f"{self.name} ({self.kind}, every {self.every:g} s)"
 
 
-def _fluid(sim):
-    st = sim.state
-    nf = st.n_fluid
-    return st, nf, st.x[:nf], st.m[:nf], st.rho[:nf]
+def near(x, at, radius: float, box, axes=None) -> np.ndarray:
+    """The rows of ``x`` (M, d) closer than ``radius`` to the point ``at`` measured along
+    ``axes`` (default all; a gauge's line: the axes across it), the minimum image on
+    periodic axes. Each row's test is its own, so a rank selects its share of the rows one
+    process selects (:mod:`sphsim.parallel.probes`)."""
+    axes = range(x.shape[1]) if axes is None else axes
+    r2 = np.zeros(x.shape[0])
+    for c, p in zip(axes, at):
+        dx = x[:, c] - p
+        L = float(box[c]) if box is not None else 0.0
+        if L > 0.0:
+            dx = dx - L * np.round(dx / L)
+        r2 += dx * dx
+    return np.nonzero(r2 < radius * radius)[0]
 
 
 class PointProbe(Probe):
-    """Shepard-interpolated fluid values at ``at`` (see the module docstring)."""
+    """Shepard-interpolated fluid values at ``at`` (see the module docstring).
+
+    The sums run over the fluid particles within the search radius of the point, in row
+    order (:meth:`subset`, :meth:`evaluate`): the particles beyond the kernel's support add
+    nothing, and the value is then the same whichever process holds the rest of the fluid."""
 
     kind = "point"
     FIELDS = ("pressure", "velocity", "density")
@@ -81,22 +95,37 @@ class PointProbe(Probe):
             cols += [f"u_{c}" for c in "xyz"[:dim]] if f == "velocity" else [f]
         return cols
 
-    def sample(self, sim):
+    def subset(self, st, n: int, md) -> dict:
+        """The arrays :meth:`evaluate` reads, of the fluid rows among the first ``n`` near
+        the point (their rows under ``"rows"``)."""
+        idx = near(st.x[:n], self.at, md.search_radius, md.box)
+        return {"rows": idx, "x": st.x[idx], "m": st.m[idx], "rho": st.rho[idx],
+                "pressure": st.p[idx], "velocity": st.u[idx]}
+
+    def evaluate(self, sub: dict, md) -> list[float]:
+        """The probe's values from the particles of :meth:`subset` (in row order)."""
         from .operators import interpolate
-        st, nf, x, m, rho = _fluid(sim)
-        md = sim.model
-        sim.integrator.sync(st)      # pressure consistent with the density
         out = []
         for f in self.fields:
-            A = {"pressure": st.p[:nf], "velocity": st.u[:nf], "density": rho}[f]
-            v = interpolate(self.at[None, :], x, m, rho, A, md.h, md.kernel, md.box)[0]
+            A = sub["rho"] if f == "density" else sub[f]
+            v = interpolate(self.at[None, :], sub["x"], sub["m"], sub["rho"], A, md.h,
+                            md.kernel, md.box)[0]
             out += list(np.atleast_1d(v))
         return out
+
+    def sample(self, sim):
+        st, md = sim.state, sim.model
+        sim.integrator.sync(st)      # pressure consistent with the density
+        return self.evaluate(self.subset(st, st.n_fluid, md), md)
 
 
 class GaugeProbe(Probe):
     """Free-surface elevation on the vertical line through ``at`` (see the module docstring).
-    ``axis``: the vertical axis (the one gravity is along; default y)."""
+    ``axis``: the vertical axis (the one gravity is along; default y).
+
+    The line's points run from h below the lowest fluid particle to 2h above the highest,
+    every dx/4; the volume fraction sums over the fluid particles within the search radius
+    of the line, in row order (:meth:`subset`)."""
 
     kind = "gauge"
 
@@ -108,25 +137,36 @@ class GaugeProbe(Probe):
     def columns(self, dim):
         return ["elevation"]
 
-    def sample(self, sim):
+    def _across(self, dim):
+        return [c for c in range(dim) if c != self.axis]
+
+    def subset(self, st, n: int, md) -> dict:
+        """The fluid rows among the first ``n`` near the line (``"rows"``, ``"x"``, ``"m"``,
+        ``"rho"``) and the extent (lowest, highest) of all of them along the vertical."""
+        x = st.x[:n]
+        idx = near(x, self.at, md.search_radius, md.box, self._across(st.dim))
+        ext = ((float(x[:, self.axis].min()), float(x[:, self.axis].max())) if n else
+               (math.inf, -math.inf))
+        return {"rows": idx, "x": x[idx], "m": st.m[idx], "rho": st.rho[idx], "extent": ext}
+
+    def evaluate(self, sub: dict, md) -> list[float]:
+        """The elevation from :meth:`subset`'s particles (in row order) and extent."""
         from .operators import shepard
-        st, nf, x, m, rho = _fluid(sim)
-        md = sim.model
-        d = st.dim
-        if nf == 0:
+        bottom, top = sub["extent"]
+        if not bottom <= top:            # (no fluid)
             return [math.nan]
-        lo = float(x[:, self.axis].min()) - md.h
-        hi = float(x[:, self.axis].max()) + 2 * md.h
-        s = np.arange(lo, hi, 0.25 * md.dx)
+        x, m, rho = sub["x"], sub["m"], sub["rho"]
+        d = x.shape[1]
+        s = np.arange(bottom - md.h, top + 2 * md.h, 0.25 * md.dx)
         pts = np.zeros((s.size, d))
-        others = [c for c in range(d) if c != self.axis]
-        for c, v in zip(others, self.at):
+        for c, v in zip(self._across(d), self.at):
             pts[:, c] = v
         pts[:, self.axis] = s
+        n = x.shape[0]
         X = np.concatenate([x, pts])
         M = np.concatenate([m, np.zeros(len(pts))])
         R = np.concatenate([rho, np.ones(len(pts))])
-        frac = shepard(X, M, R, md.h, md.kernel, md.box)[nf:]
+        frac = shepard(X, M, R, md.h, md.kernel, md.box)[n:]
         wet = np.nonzero(frac >= 0.5)[0]
         if wet.size == 0:
             return [math.nan]
@@ -136,23 +176,32 @@ class GaugeProbe(Probe):
             return [float(s[i] + (f0 - 0.5) / (f0 - f1) * (s[i + 1] - s[i]))]
         return [float(s[i])]
 
+    def sample(self, sim):
+        st, md = sim.state, sim.model
+        return self.evaluate(self.subset(st, st.n_fluid, md), md)
+
 
 @njit(cache=True)
-def _solid_force(x, u_visc, m, rho, P, R, n_fluid, offsets, indices, L, breaks, frcoefs, h,
-                 nu, visc_scale, walls_in_pressure, D, r0, in_solid, centre, out):
-    # (a Numba kernel: the pair terms' inputs, flat; 20 arguments by necessity)
+def _solid_force_terms(x, u_visc, m, rho, P, R, n_loop, offsets, indices, L, breaks, frcoefs,
+                       h, nu, visc_scale, walls_in_pressure, D, r0, in_solid, centre, terms,
+                       owner):
+    # (a Numba kernel: the pair terms' inputs, flat; 22 arguments by necessity)
+    """Each pair of a fluid row a < ``n_loop`` and a particle b of the solid (``in_solid``),
+    in the order of a, then of a's neighbour row: its term of the force on the solid (and,
+    in 2D, of the moment about ``centre``) into ``terms`` (pairs, d [+ 1]), a into
+    ``owner``; returns the number of pairs."""
     d = x.shape[1]
     hinv = 1.0 / h
     frnorm = hinv ** (d + 2)
-    moment = 0.0
-    for a in range(n_fluid):
+    k = 0
+    dxs = np.empty(d)
+    for a in range(n_loop):
         for j in range(offsets[a], offsets[a + 1]):
             b = indices[j]
-            if b < n_fluid or not in_solid[b]:
+            if not in_solid[b]:
                 continue
             r2 = 0.0
             dv = 0.0
-            dxs = np.empty(d)
             for c in range(d):
                 dxs[c] = min_image(x[a, c] - x[b, c], L[c])
                 r2 += dxs[c] * dxs[c]
@@ -169,17 +218,30 @@ def _solid_force(x, u_visc, m, rho, P, R, n_fluid, offsets, indices, L, breaks, 
                 coef += wall_pair(r2, r0, D)
             # the force on the solid: minus the fluid particle's, times its mass
             for c in range(d):
-                out[c] -= m[a] * coef * dxs[c]
+                terms[k, c] = m[a] * coef * dxs[c]
             if d == 2:
                 rx = x[b, 0] - centre[0]
                 ry = x[b, 1] - centre[1]
-                moment -= m[a] * coef * (rx * dxs[1] - ry * dxs[0])
-    return moment
+                terms[k, d] = m[a] * coef * (rx * dxs[1] - ry * dxs[0])
+            owner[k] = a
+            k += 1
+    return k
+
+
+@njit(cache=True)
+def _total(terms, out):
+    """out = −Σ terms, row by row in order (the force and moment of the solid)."""
+    for k in range(terms.shape[0]):
+        for c in range(terms.shape[1]):
+            out[c] -= terms[k, c]
 
 
 class ForceProbe(Probe):
     """Force (and in 2D the moment about its centroid) of the fluid on the solid whose
-    particles are ``indices`` (see the module docstring). Per unit depth in 2D."""
+    particles are ``indices`` (see the module docstring). Per unit depth in 2D.
+
+    The pair terms are summed in one fixed order — by fluid row, then by the row's
+    neighbour order (:meth:`pair_terms`, :meth:`total`) — whichever process computes them."""
 
     kind = "force"
 
@@ -191,51 +253,78 @@ class ForceProbe(Probe):
     def columns(self, dim):
         return [f"F_{c}" for c in "xyz"[:dim]] + (["M_z"] if dim == 2 else [])
 
+    @staticmethod
+    def pair_terms(st, md, n_loop: int, in_solid, centre):
+        """(owner rows (pairs,), terms (pairs, d [+ 1])) of the fluid rows < ``n_loop`` and
+        the particles ``in_solid`` (a mask of the state's rows), with the model's
+        neighbour list and wall state (synchronised)."""
+        n, d = st.n, st.dim
+        P, R, V, Ri = (np.empty(n) for _ in range(4))
+        particle_factors(st.rho, st.m, st.p, float(md.k), P, R, V, Ri)
+        nl = md.neighbors
+        kern = md.kernel
+        npair = int(np.count_nonzero(in_solid[nl.indices[: nl.offsets[n_loop]]]))
+        terms = np.empty((npair, d + (d == 2)))
+        owner = np.empty(npair, dtype=np.int64)
+        k = _solid_force_terms(st.x, md._u_visc, st.m, st.rho, P, R, n_loop, nl.offsets,
+                               nl.indices, md.box, kern.breaks, kern.frcoefs, md.h, md.nu,
+                               md.visc_scale, bool(md.wall.walls_in_pressure),
+                               float(md.lj_D), float(md.lj_r0), in_solid,
+                               np.asarray(centre, dtype=float), terms, owner)
+        return owner[:k], terms[:k]
+
+    @staticmethod
+    def total(terms, dim: int) -> list[float]:
+        """The force (and in 2D the moment): minus the sum of the pair terms, in order."""
+        out = np.zeros(dim + (dim == 2))
+        _total(np.ascontiguousarray(terms), out)
+        return [float(v) for v in out]
+
     def sample(self, sim):
         st, md = sim.state, sim.model
         sim.integrator.sync(st)      # neighbours, wall pressure and ghost velocity
-        n = st.n
-        P, R, V, Ri = (np.empty(n) for _ in range(4))
-        particle_factors(st.rho, st.m, st.p, float(md.k), P, R, V, Ri)
-        in_solid = np.zeros(n, dtype=np.bool_)
+        in_solid = np.zeros(st.n, dtype=np.bool_)
         in_solid[self.indices] = True
         centre = st.x[self.indices].mean(axis=0)
-        out = np.zeros(st.dim)
-        nl = md.neighbors
-        kern = md.kernel
-        moment = _solid_force(st.x, md._u_visc, st.m, st.rho, P, R, st.n_fluid, nl.offsets,
-                              nl.indices, md.box, kern.breaks, kern.frcoefs, md.h, md.nu,
-                              md.visc_scale, bool(md.wall.walls_in_pressure),
-                              float(md.lj_D), float(md.lj_r0), in_solid, centre, out)
-        return list(out) + ([moment] if st.dim == 2 else [])
+        _, terms = self.pair_terms(st, md, st.n_fluid, in_solid, centre)
+        return self.total(terms, st.dim)
 
 
 class EnergyProbe(Probe):
-    """The fluid's kinetic energy ½ Σ m u² and mass Σ m."""
+    """The fluid's kinetic energy ½ Σ m u² and mass Σ m, summed over the fluid in row
+    order."""
 
     kind = "energy"
 
     def columns(self, dim):
         return ["kinetic_energy", "mass"]
 
+    @staticmethod
+    def evaluate(m, u) -> list[float]:
+        """[½ Σ m |u|², Σ m] of the fluid's masses ``m`` and velocities ``u`` (all rows)."""
+        return [0.5 * float(np.sum(m * np.sum(u * u, axis=1))), float(np.sum(m))]
+
     def sample(self, sim):
         st = sim.state
         nf = st.n_fluid
-        u = st.u[:nf]
-        return [0.5 * float(np.sum(st.m[:nf] * np.sum(u * u, axis=1))),
-                float(np.sum(st.m[:nf]))]
+        return self.evaluate(st.m[:nf], st.u[:nf])
 
 
 class ProbeSet:
     """The probes of a run, scheduled on a Simulation and written under ``out_dir``.
 
     ``resume_step``: the checkpoint's step when resuming (rows after it are dropped and the
-    files continued), None for a fresh run (files started anew)."""
+    files continued), None for a fresh run (files started anew). ``files=False``: sample on
+    the same schedule but write nothing (the ranks other than 0 of a distributed run, where
+    sampling is collective, :mod:`sphsim.parallel.probes`)."""
 
-    def __init__(self, probes, out_dir, *, model=None, resume_step: int | None = None):
+    def __init__(self, probes, out_dir, *, model=None, resume_step: int | None = None,
+                 files: bool = True):
         self.probes = list(probes)
         self.dir = Path(out_dir)
-        self.dir.mkdir(parents=True, exist_ok=True)
+        self.write_files = bool(files)
+        if self.write_files:
+            self.dir.mkdir(parents=True, exist_ok=True)
         self.resume_step = resume_step
         self.files = {}
 
@@ -260,7 +349,7 @@ class ProbeSet:
         """Schedule every probe (and sample a fresh run's initial state)."""
         from .simulation import EveryTime
         for p in self.probes:
-            f = self._open(p, sim.state.dim)
+            f = self._open(p, sim.state.dim) if self.write_files else None
             write = self._writer(p, f)
             if self.resume_step is None:
                 write(sim)
@@ -270,6 +359,8 @@ class ProbeSet:
     def _writer(p, f):
         def write(sim):
             vals = p.sample(sim)
+            if f is None:
+                return
             f.write(f"{sim.state.step},{sim.state.time:.10g},"
                     + ",".join(f"{v:.10g}" for v in vals) + "\n")
             f.flush()
@@ -279,6 +370,8 @@ class ProbeSet:
         """Close the files and plot each probe's series."""
         for f in self.files.values():
             f.close()
+        if not self.write_files:
+            return
         for p in self.probes:
             try:
                 plot_probe(self.dir / f"{p.name}.csv")

@@ -199,6 +199,8 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     if state.n != setup.state.n or state.dim != setup.state.dim or \
             state.n_fluid != setup.state.n_fluid:
         raise OutputError(f"checkpoint in '{out}' does not match its case's particle set")
+    for mo in setup.motions:    # a solid's reference positions are the set-up's, not the
+        mo.bind(setup.state)    # checkpoint's (where it has moved)
     setup.state = state
     setup.dt = dt
     if steps is None and t_end is None:

@@ -12,8 +12,8 @@ state) and every per-particle ``state.extra`` array (fluid-sized ones — the in
 carried rates — for fluid particles only).
 
 Walls are distributed like the fluid: each wall particle is owned by the rank whose cells
-hold it (it never moves, so it changes owner only when the cuts move) and sent as halo like
-any particle. Its owner evaluates its wall state (the Adami extrapolation gathers over the
+hold it at the last rebuild (a wall at rest changes owner only when the cuts move; one of a
+moving solid migrates like the fluid) and sent as halo like any particle. Its owner evaluates its wall state (the Adami extrapolation gathers over the
 wall particle's fluid neighbours, which its owner's halo holds) and sends it on.
 
 At each neighbour-list rebuild (the Verlet criterion reduced over all ranks, so every rank

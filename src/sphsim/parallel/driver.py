@@ -9,7 +9,10 @@ calls the writers of :mod:`sphsim.io`, so ``result.h5`` / ``result.xdmf`` and
 on M. Decisions that must agree on every rank are taken collectively: the Verlet rebuild
 (max), δt-limiting |u|max (max), the health check (the first problem in single-process
 order over all ranks), a stop criterion (evaluated on rank 0 over the gathered state and
-broadcast), wall-clock schedules (rank 0's clock, broadcast), an interrupt (any rank's).
+broadcast), wall-clock schedules (rank 0's clock, broadcast), an interrupt (any rank's),
+the leak check (the deepest particle over all ranks). Moving solids are placed on every
+rank's local walls (:mod:`.solids`); probes are sampled collectively, each as one process
+samples it, and written by rank 0 (:mod:`.probes`).
 
 A Python exception on one rank that the others cannot see (anything but the configuration
 and output errors, which every rank raises alike) aborts the whole job with MPI_Abort after
@@ -34,7 +37,10 @@ from ..case import find
 from ..simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter, Simulation
 from . import world
 from .domain import FRAME_FIELDS, Domain
+from ..probes import ProbeSet
 from .model import DistributedVerlet, distribute
+from .probes import DistributedProbe
+from .solids import DistributedLeakCheck
 
 __all__ = ["run_case", "resume_case"]
 
@@ -124,6 +130,9 @@ class DistributedSimulation(Simulation):
         comm = self.model.dom.comm
         st = self.state
         self.integrator.initialize(st)
+        for e in self.callbacks:
+            if hasattr(e.schedule, "start"):
+                e.schedule.start(self)
         if self.writers and self._last_written_step != st.step:
             self.write_now()
         reason = self._finished()
@@ -202,7 +211,7 @@ def run_case(case: str, out_dir, *, comm=None, **options):
         raise ConfigError(f"--steps must be ≥ 0, got {steps}")
     setup = mod.build(cfg)
     _runner._check_setup(setup, mod.name)
-    _check_distributable(setup, mod.name)
+    _bind_motions(setup)
     planned = setup.t_end / setup.dt if steps is None else steps
     if planned > _runner.MAX_STEPS:
         raise ConfigError(f"this run would take {planned:.3g} steps; more than "
@@ -240,7 +249,7 @@ def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | 
     if t_end is not None:
         cfg = mod.with_end_time(cfg, _runner._end_time(t_end))
     setup = mod.build(cfg)
-    _check_distributable(setup, mod.name)
+    _bind_motions(setup)
     if state.n != setup.state.n or state.n_fluid != setup.state.n_fluid:
         raise OutputError(f"checkpoint in '{out}' does not match its case's particle set")
     setup.state, setup.dt = state, dt
@@ -265,17 +274,11 @@ def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | 
                                          header=False))
 
 
-def _check_distributable(setup, name: str) -> None:
-    """What the distributed driver does not do yet, refused in one line: solids that move
-    or change their velocity, and probes (the leak check of a case's solids is skipped)."""
-    from ..motion import Constant
+def _bind_motions(setup) -> None:
+    """Bind the solids' motions to the set-up's positions (before a resume replaces its
+    state by the checkpoint's, where the solids have moved)."""
     for mo in setup.motions:
-        if mo.displace or not isinstance(mo.law, Constant):
-            raise ConfigError(f"case '{name}': the solid '{mo.name}' moves; moving solids run "
-                              "in one process (not under mpiexec) for now")
-    if setup.probes:
-        raise ConfigError(f"case '{name}' has probes; probes run in one process (not under "
-                          "mpiexec) for now")
+        mo.bind(setup.state)
 
 
 def _guarded(comm, fn):
@@ -313,10 +316,9 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
         print(f"  MPI: {comm.Get_size()} ranks × {numba.get_num_threads()} threads; "
               f"particles a rank {min(counts)}–{max(counts)} (imbalance {imb:.3f})",
               file=stream)
-    # (the motions are all constant surface velocities, set in the state already:
-    # _check_distributable)
     integ = DistributedVerlet(model, setup.shifting,
-                              density_filter_every=setup.density_filter_every)
+                              density_filter_every=setup.density_filter_every,
+                              motions=setup.motions)
     sim = DistributedSimulation(model, dom.state, dt=setup.dt, t_end=setup.t_end,
                                 steps=steps, integrator=integ, threads=None,
                                 reorder_every=setup.reorder_every)
@@ -324,6 +326,9 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
         rho0=model.eos.rho0, domain=setup.domain, action=o["on_blowup"], stream=stream,
         max_density_deviation=o["max_density_deviation"]))
     health.start(sim.state)
+    if setup.solids:   # before the health check: a stop then keeps the state before the leak
+        sim.add_callback(DistributedLeakCheck(dom, setup.solids, health.h),
+                         EverySteps(max(o["check_every"], 10)), "leak")
     sim.add_callback(health, EverySteps(o["check_every"]), "health")
 
     def write_frame(s, snap=None):
@@ -339,6 +344,11 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
     sim.add_writer(write_frame, EveryTime(setup.output_interval))
     sim._last_written_step = writer.last_step if root else None
     sim._last_written_step = comm.bcast(sim._last_written_step, root=0)
+    probes = None
+    if setup.probes:     # sampled on every rank (collectively), written by rank 0
+        probes = ProbeSet([DistributedProbe(p, dom) for p in setup.probes], out / "probes",
+                          resume_step=None if header else sim.state.step, files=root)
+        probes.attach(sim)
     if checkpoint_every:
         sim.add_callback(checkpoint, EverySteps(checkpoint_every), "checkpoint")
     if checkpoint_seconds:
@@ -366,6 +376,8 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
     finally:
         if root:
             writer.close(complete=complete)
+        if probes is not None:
+            probes.close(sim)
     if progress and root:
         s = dom.stats
         print(f"sphsim: stopped: {reason}; {sim.steps_taken} steps in "

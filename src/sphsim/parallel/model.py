@@ -16,7 +16,10 @@ parameters untouched) with three methods replaced:
 :class:`DistributedVerlet` takes the Störmer–Verlet step of
 :class:`~sphsim.integrators.StormerVerlet` with the same element-wise kernels over the owned
 fluid rows; it asks for the neighbour list after each drift itself (a rebuild may migrate
-particles and so replace the state's arrays) and reduces |u|max for shifting over the ranks.
+particles and so replace the state's arrays), places the moving solids' local particles
+(owned and halo) at the single-process times, and reduces |u|max for shifting over the
+ranks. With a solid that moves, the Verlet criterion watches the owned walls too (as one
+process watches every wall).
 """
 from __future__ import annotations
 
@@ -27,6 +30,7 @@ import numpy as np
 from ..integrators import StormerVerlet, _advance, _drift, _kick, _max_speed2
 from ..model import WCSPH, _max_displacement2
 from ..walls import WallModel
+from .solids import LocalMotions
 
 __all__ = ["DistributedWCSPH", "DistributedVerlet", "distribute"]
 
@@ -53,6 +57,9 @@ class DistributedWCSPH(WCSPH):
         if self.neighbors is not None and not force:
             half_skin = 0.5 * (self.search_radius - self.kernel.radius(self.h))
             d2 = _max_displacement2(state.x, x0, self.box, dom.nof) if dom.nof else 0.0
+            if self.moving_walls and dom.now:     # (the owned walls: a solid moves them)
+                w = slice(dom.nfl, dom.nfl + dom.now)
+                d2 = max(d2, _max_displacement2(state.x[w], x0[w], self.box, dom.now))
             if dom.comm.allreduce(d2, op=MPI.MAX) <= half_skin ** 2:
                 return False
             state.extra["x_nlist"] = state.x.copy()
@@ -112,10 +119,23 @@ def distribute(model: WCSPH, dom) -> DistributedWCSPH:
 
 
 class DistributedVerlet(StormerVerlet):
-    """:class:`~sphsim.integrators.StormerVerlet` over a rank's owned fluid."""
+    """:class:`~sphsim.integrators.StormerVerlet` over a rank's owned fluid; ``motions``
+    (bound to the whole set-up state) are placed on the rank's local walls
+    (:class:`~sphsim.parallel.solids.LocalMotions`) where the single-process step places
+    them: after each drift, before the neighbour check."""
+
+    def __init__(self, model, shifting=None, density_filter_every: int = 0, motions=()):
+        super().__init__(model, shifting, density_filter_every, motions)
+        self._local = LocalMotions(model.dom, self.motions) if self.motions else None
+
+    def _place_solids(self, state, t: float) -> None:
+        if self._local is not None:
+            self._local.place(state, t)
 
     def initialize(self, state) -> None:
         m = self.model
+        self._place_solids(state, state.time)
+        m.moved()
         m.update_neighbors(state)
         nf = state.n_fluid
         if state.extra.get("drho_dt") is None or state.extra["drho_dt"].shape != (nf,):
@@ -148,6 +168,7 @@ class DistributedVerlet(StormerVerlet):
             np.add(state.u[:nfl], du, out=self._adv)
         _drift(state.x, self._adv if sh else state.u, state.rho, drho, nof, 0.5 * dt, m.box,
                True)
+        self._place_solids(state, state.time + 0.5 * dt)
         m.moved()
         m.update_neighbors(state)
         nof, nfl, drho, acc, du = self._arrays(state, sh)
@@ -168,6 +189,7 @@ class DistributedVerlet(StormerVerlet):
             np.add(state.u[:nfl], du, out=self._adv)
         _drift(state.x, self._adv if sh else state.u, state.rho, drho, nof, 0.5 * dt, m.box,
                False)
+        self._place_solids(state, state.time + dt)
         m.moved()
         if m.update_neighbors(state):
             nof, nfl, drho, acc, du = self._arrays(state, sh)
