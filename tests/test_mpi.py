@@ -119,6 +119,122 @@ def test_hydrostatic3d_two_ranks_equal_one_and_resume_on_two(tmp_path):
         assert np.array_equal(getattr(ca, k), getattr(cb, k)), k
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+# A tank stirred by a paddle turning to and fro (a rotation: positions by a matrix product,
+# the mirror walls' normals turned with it) and a piston (a translation) across the rank
+# cut; every probe kind; the fluid re-sorted every 25 steps. Its walls move more than half
+# the Verlet skin, so the neighbour list is rebuilt for them and they change rank.
+STIRRED = """\
+[case]
+name = "stirred_tank"
+dim = 2
+[fluid]
+rho0 = 1000.0
+nu = 1.0e-4
+gravity = [0.0, -9.81]
+[[fluid.region]]
+shape = {shape = "box", lo = [0.0, 0.0], hi = [0.8, 0.3]}
+[resolution]
+dx = 0.02
+[scheme]
+wall = "adami_mirror"
+reorder_every = 25
+[[solid]]
+name = "tank"
+shape = {shape = "tank", lo = [0.0, 0.0], hi = [0.8, 0.5]}
+[[solid]]
+name = "paddle"
+shape = {shape = "box", lo = [0.3, 0.1], hi = [0.34, 0.24]}
+[solid.motion]
+type = "rotation"
+law = "sinusoid"
+amplitude = 0.8
+period = 0.2
+centre = [0.32, 0.17]
+[[solid]]
+name = "piston"
+shape = {shape = "box", lo = [0.55, 0.12], hi = [0.6, 0.2]}
+[solid.motion]
+type = "translation"
+law = "sinusoid"
+amplitude = [0.03, 0.0]
+period = 0.2
+[[probe]]
+type = "point"
+name = "p"
+at = [0.45, 0.1]
+fields = ["pressure", "velocity", "density"]
+every = 0.002
+[[probe]]
+type = "gauge"
+name = "g"
+at = [0.45]
+every = 0.002
+[[probe]]
+type = "force"
+name = "f"
+solid = "paddle"
+every = 0.002
+[[probe]]
+type = "energy"
+name = "e"
+every = 0.002
+[run]
+t_end = 1.0
+[output]
+interval = 0.005
+"""
+
+
+def _same_probes(a, b, names, rows_at_least):
+    """The probe files of two runs are the same text: the same rows, the same digits."""
+    for name in names:
+        ta = (Path(a) / "probes" / f"{name}.csv").read_text()
+        tb = (Path(b) / "probes" / f"{name}.csv").read_text()
+        assert ta == tb, name
+        rows = [ln for ln in ta.splitlines() if ln[:1].isdigit()]
+        steps = [int(ln.split(",")[0]) for ln in rows]
+        assert len(rows) >= rows_at_least and steps == sorted(set(steps)), name
+
+
+@needs_mpi
+def test_moving_solids_and_probes_resume_on_two_ranks(tmp_path):
+    """A 1-rank checkpoint of the stirred tank resumed on 2 ranks ends in the state of an
+    uninterrupted 1-rank run, bit for bit, and continues its probe files to the same text
+    (the moving solids placed from the set-up's positions, not the checkpoint's)."""
+    case = tmp_path / "stirred.toml"
+    case.write_text(STIRRED)
+    _one(str(case), tmp_path / "one", steps=60)
+    _one(str(case), tmp_path / "half", steps=31)
+    r = _mpirun(2, "resume", str(tmp_path / "half"), "--steps", "60", "--threads", "1",
+                "--quiet")
+    assert r.returncode == 0, r.stderr
+    ca, _, _ = read_checkpoint(tmp_path / "one")
+    cb, _, _ = read_checkpoint(tmp_path / "half")
+    assert cb.step == 60
+    for k in ("x", "u", "rho", "p"):
+        assert np.array_equal(getattr(ca, k), getattr(cb, k)), k
+    for k in ca.extra:
+        assert np.array_equal(ca.extra[k], cb.extra[k]), k
+    _same_probes(tmp_path / "one", tmp_path / "half", "pgfe", 8)
+
+
+@needs_mpi
+def test_wave_flume_two_ranks_equal_one(tmp_path):
+    """The wave-flume example (a piston wave-maker, two gauges, the force on the paddle)
+    at a small size: 2 ranks write the frames, checkpoint and probe files of 1 rank."""
+    case = str(ROOT / "examples" / "wave_flume.toml")
+    over = ["--set", "resolution.dx=0.05", "--set", "output.interval=0.01"]
+    r = _mpirun(2, "run", case, *over, "--steps", "80", "--threads", "1", "--out",
+                str(tmp_path / "two"), "--quiet")
+    assert r.returncode == 0, r.stderr
+    _one(case, tmp_path / "one", overrides={"resolution.dx": 0.05, "output.interval": 0.01},
+         steps=80)
+    _same_run(tmp_path / "one", tmp_path / "two")
+    _same_probes(tmp_path / "one", tmp_path / "two", ["g_2L", "g_3L", "paddle_force"], 3)
+
+
 @needs_mpi
 def test_a_failing_rank_ends_the_job(tmp_path):
     """An exception on rank 1 alone aborts every rank with a message, within seconds."""
