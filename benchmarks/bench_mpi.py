@@ -1,12 +1,22 @@
-"""Strong scaling of the distributed driver (sphsim.parallel), and a model for large runs.
+"""Strong and weak scaling of the distributed driver (sphsim.parallel), and a model for
+large runs.
 
-    python benchmarks/bench_mpi.py [--steps 4] [--repeats 2] [--only tg2d,box3d]
+    python benchmarks/bench_mpi.py [--steps 4] [--repeats 2]
+                                   [--only tg2d,box3d,tg2d_weak,box3d_weak] [--per-rank N]
     python benchmarks/bench_mpi.py --model-only        # ping-pong + prediction only
 
-Workloads: a 2D Taylor–Green vortex of 10^6 particles (taylor_green nx = 1000, doubly
-periodic, shifting on) and a 3D box of 10^6 (taylor_green3d nx = 100, triply periodic).
-Each is stepped on 1 rank and on 2 ranks (one thread a rank), the runs alternating, each in
-its own ``mpiexec``; per step it reports the time of the step and, from the domain's
+Strong scaling (``tg2d``, ``box3d``): a 2D Taylor–Green vortex of 10^6 particles
+(taylor_green nx = 1000, doubly periodic, shifting on) and a 3D box of 10^6
+(taylor_green3d nx = 100, triply periodic), each stepped on 1 rank and on 2 ranks; the
+efficiency printed is t1 / (2 t2). Weak scaling (``tg2d_weak``, ``box3d_weak``): the same
+cases with ``--per-rank`` particles a rank (default 5·10^5): 1 rank at nx = (N)^(1/d)
+rounded (707 in 2D, 79 in 3D), 2 ranks at nx = (2N)^(1/d) (1000, 100); the efficiency
+printed is t1 / t2 (1 for perfect weak scaling; the particle counts differ from N and 2N by
+the rounding of nx, printed with them). A smaller ``--per-rank`` makes a quick check of the
+benchmark itself, not a measurement.
+
+Each run is one thread a rank, the 1- and 2-rank runs alternating, each in its own
+``mpiexec``; per step it reports the time of the step and, from the domain's
 counters, its parts: halo refresh, rebuild (migration + halo rebuild + neighbour rows),
 migration and rebalancing alone, the gather + write of one output frame (rank 0), the halo
 fraction (halo / owned particles) and the bytes a rank sends. The 1-rank runs also time the
@@ -35,6 +45,17 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 SRC = HERE.parent / "src"
 WORKLOADS = {"tg2d": ("taylor_green", 1000), "box3d": ("taylor_green3d", 100)}
+# weak scaling: the case and its dimension (nx from the particles a rank, _nx)
+WEAK = {"tg2d_weak": ("taylor_green", 2), "box3d_weak": ("taylor_green3d", 3)}
+PER_RANK = 500_000
+
+
+def _nx(name: str, ranks: int, per_rank: int) -> tuple[str, int]:
+    """(case, nx) of workload ``name`` on ``ranks`` ranks."""
+    if name in WORKLOADS:
+        return WORKLOADS[name]
+    case, d = WEAK[name]
+    return case, int(round((ranks * per_rank) ** (1.0 / d)))
 
 
 def _mpiexec():
@@ -248,7 +269,10 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=4)
     p.add_argument("--repeats", type=int, default=2)
-    p.add_argument("--only", default="tg2d,box3d")
+    p.add_argument("--only", default="tg2d,box3d,tg2d_weak,box3d_weak",
+                   help=f"workloads, of {', '.join([*WORKLOADS, *WEAK])}")
+    p.add_argument("--per-rank", type=int, default=PER_RANK,
+                   help="particles a rank of the weak-scaling workloads (default 5e5)")
     p.add_argument("--model-only", action="store_true")
     p.add_argument("--inner", nargs=3, metavar=("CASE", "NX", "STEPS"), help=argparse.SUPPRESS)
     p.add_argument("--pingpong", action="store_true", help=argparse.SUPPRESS)
@@ -264,23 +288,21 @@ def main(argv=None) -> int:
         return 0
     print(f"load average at start: {os.getloadavg()} on {os.cpu_count()} cores", flush=True)
     runs = []
+    names = [n for n in a.only.split(",") if n]
+    bad = [n for n in names if n not in WORKLOADS and n not in WEAK]
+    if bad:
+        p.error(f"unknown workload {bad[0]!r} (known: {', '.join([*WORKLOADS, *WEAK])})")
     if not a.model_only:
-        for name in a.only.split(","):
-            case, nx = WORKLOADS[name]
+        for name in names:
             for rep in range(a.repeats):
                 for n in (1, 2):         # alternating, so that a load change hits both
+                    case, nx = _nx(name, n, a.per_rank)
                     r = _launch(n, ["--inner", case, str(nx), str(a.steps)])
                     r["workload"], r["load"] = name, os.getloadavg()[0]
                     runs.append(r)
                     print(_row(r), flush=True)
-        for name in a.only.split(","):
-            one = [r for r in runs if r["workload"] == name and r["ranks"] == 1]
-            two = [r for r in runs if r["workload"] == name and r["ranks"] == 2]
-            t1 = min(r["step_s"] for r in one)
-            t2 = min(r["step_s"] for r in two)
-            print(f"{name}: best step 1 rank {t1:.3f} s, 2 ranks {t2:.3f} s: speed-up "
-                  f"{t1 / t2:.2f}, efficiency {t1 / (2 * t2):.2f}; plain single-process "
-                  f"step {min(r['plain_step_s'] for r in one):.3f} s", flush=True)
+        for name in names:
+            print(_summary(name, runs), flush=True)
     if a.runs_from:
         runs = json.loads(Path(a.runs_from).read_text())["runs"]
     load = os.getloadavg()[0]
@@ -306,8 +328,27 @@ def main(argv=None) -> int:
     return 0
 
 
+def _summary(name: str, runs: list) -> str:
+    """The scaling line of one workload: best steps on 1 and 2 ranks and the efficiency
+    (strong: t1 / (2 t2); weak, the same particles a rank: t1 / t2)."""
+    one = [r for r in runs if r["workload"] == name and r["ranks"] == 1]
+    two = [r for r in runs if r["workload"] == name and r["ranks"] == 2]
+    t1 = min(r["step_s"] for r in one)
+    t2 = min(r["step_s"] for r in two)
+    plain = min(r["plain_step_s"] for r in one)
+    if name in WEAK:
+        return (f"{name}: weak scaling, {one[0]['n']} particles on 1 rank (nx {one[0]['nx']}),"
+                f" {two[0]['n']} on 2 ranks (nx {two[0]['nx']}, {two[0]['n'] / 2:.0f} a rank):"
+                f" best step 1 rank {t1:.3f} s, 2 ranks {t2:.3f} s: efficiency t1/t2 "
+                f"{t1 / t2:.2f} (per particle {t1 / one[0]['n'] * two[0]['n'] / (2 * t2):.2f});"
+                f" plain single-process step {plain:.3f} s")
+    return (f"{name}: best step 1 rank {t1:.3f} s, 2 ranks {t2:.3f} s: speed-up "
+            f"{t1 / t2:.2f}, efficiency {t1 / (2 * t2):.2f}; plain single-process "
+            f"step {plain:.3f} s")
+
+
 def _row(r: dict) -> str:
-    return (f"{r['workload']:6s} {r['ranks']} rank(s), {r['n']} particles: step "
+    return (f"{r['workload']:10s} {r['ranks']} rank(s), {r['n']} particles: step "
             f"{r['step_s']:.3f} s (compute {r['compute_s']:.3f}, halo {r['halo_s']:.3f}, "
             f"rebuild {r['rebuild_s']:.3f} of which migration {r['migrate_s']:.3f} and "
             f"rebalancing {r['rebalance_s']:.3f}); {r['rebuilds']} rebuilds; a forced "
