@@ -13,8 +13,9 @@ carried rates — for fluid particles only).
 
 Walls are distributed like the fluid: each wall particle is owned by the rank whose cells
 hold it at the last rebuild (a wall at rest changes owner only when the cuts move; one of a
-moving solid migrates like the fluid) and sent as halo like any particle. Its owner evaluates its wall state (the Adami extrapolation gathers over the
-wall particle's fluid neighbours, which its owner's halo holds) and sends it on.
+moving solid migrates like the fluid) and sent as halo like any particle. Its owner
+evaluates its wall state (the Adami extrapolation gathers over the wall particle's fluid
+neighbours, which its owner's halo holds) and sends it on.
 
 At each neighbour-list rebuild (the Verlet criterion reduced over all ranks, so every rank
 rebuilds when one process would): halos are dropped, the loads that the new owners would
