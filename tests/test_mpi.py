@@ -198,11 +198,18 @@ def _same_probes(a, b, names, rows_at_least):
         assert len(rows) >= rows_at_least and steps == sorted(set(steps)), name
 
 
+def _no_plots(monkeypatch):
+    """The in-process runs skip the probes' plots (seconds each; the files are what these
+    tests compare, and the mpiexec runs still plot)."""
+    monkeypatch.setattr("sphsim.probes.plot_probe", lambda path: None)
+
+
 @needs_mpi
-def test_moving_solids_and_probes_resume_on_two_ranks(tmp_path):
+def test_moving_solids_and_probes_resume_on_two_ranks(tmp_path, monkeypatch):
     """A 1-rank checkpoint of the stirred tank resumed on 2 ranks ends in the state of an
     uninterrupted 1-rank run, bit for bit, and continues its probe files to the same text
     (the moving solids placed from the set-up's positions, not the checkpoint's)."""
+    _no_plots(monkeypatch)
     case = tmp_path / "stirred.toml"
     case.write_text(STIRRED)
     _one(str(case), tmp_path / "one", steps=60)
@@ -221,9 +228,10 @@ def test_moving_solids_and_probes_resume_on_two_ranks(tmp_path):
 
 
 @needs_mpi
-def test_wave_flume_two_ranks_equal_one(tmp_path):
+def test_wave_flume_two_ranks_equal_one(tmp_path, monkeypatch):
     """The wave-flume example (a piston wave-maker, two gauges, the force on the paddle)
     at a small size: 2 ranks write the frames, checkpoint and probe files of 1 rank."""
+    _no_plots(monkeypatch)
     case = str(ROOT / "examples" / "wave_flume.toml")
     over = ["--set", "resolution.dx=0.05", "--set", "output.interval=0.01"]
     r = _mpirun(2, "run", case, *over, "--steps", "80", "--threads", "1", "--out",
