@@ -244,6 +244,23 @@ def test_wave_flume_two_ranks_equal_one(tmp_path, monkeypatch):
 
 
 @needs_mpi
+def test_a_leak_is_found_on_two_ranks_as_on_one(tmp_path, monkeypatch):
+    """The piston started half its stroke into the water (phase π/6: s(0) = 0.025 m, more
+    than the dx/2 = 0.01 m a fluid particle may reach into a solid) puts fluid inside it:
+    2 ranks stop at the same check with the same message, naming the same particle."""
+    _no_plots(monkeypatch)
+    case = tmp_path / "leak.toml"
+    case.write_text(STIRRED.replace('amplitude = [0.03, 0.0]\nperiod = 0.2',
+                                    'amplitude = [0.05, 0.0]\nperiod = 0.2\nphase = 0.5236'))
+    sim = _one(str(case), tmp_path / "one", steps=20)
+    assert sim.stop_reason.startswith("blow-up") and "inside solid 'piston'" in \
+        sim.stop_reason, sim.stop_reason
+    r = _mpirun(2, "run", str(case), "--steps", "20", "--threads", "1", "--out",
+                str(tmp_path / "two"), "--quiet")
+    assert r.returncode != 0 and sim.stop_reason in r.stderr, (sim.stop_reason, r.stderr)
+
+
+@needs_mpi
 def test_a_failing_rank_ends_the_job(tmp_path):
     """An exception on rank 1 alone aborts every rank with a message, within seconds."""
     code = ("import sys; from sphsim.parallel import model as m, world\n"

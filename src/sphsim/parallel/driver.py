@@ -33,11 +33,11 @@ from .. import runner as _runner
 from ..config import ConfigError
 from ..io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
 from ..monitors import HealthCheck, scan
+from ..probes import ProbeSet
 from ..case import find
 from ..simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter, Simulation
 from . import world
 from .domain import FRAME_FIELDS, Domain
-from ..probes import ProbeSet
 from .model import DistributedVerlet, distribute
 from .probes import DistributedProbe
 from .solids import DistributedLeakCheck
