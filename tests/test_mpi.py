@@ -247,7 +247,8 @@ def test_wave_flume_two_ranks_equal_one(tmp_path, monkeypatch):
 def test_a_leak_is_found_on_two_ranks_as_on_one(tmp_path, monkeypatch):
     """The piston started half its stroke into the water (phase π/6: s(0) = 0.025 m, more
     than the dx/2 = 0.01 m a fluid particle may reach into a solid) puts fluid inside it:
-    2 ranks stop at the same check with the same message, naming the same particle."""
+    2 ranks stop at the same check with the same message, naming the same particle, and
+    write the last good state (frame and checkpoint) as one process writes it."""
     _no_plots(monkeypatch)
     case = tmp_path / "leak.toml"
     case.write_text(STIRRED.replace('amplitude = [0.03, 0.0]\nperiod = 0.2',
@@ -258,6 +259,7 @@ def test_a_leak_is_found_on_two_ranks_as_on_one(tmp_path, monkeypatch):
     r = _mpirun(2, "run", str(case), "--steps", "20", "--threads", "1", "--out",
                 str(tmp_path / "two"), "--quiet")
     assert r.returncode != 0 and sim.stop_reason in r.stderr, (sim.stop_reason, r.stderr)
+    assert _same_run(tmp_path / "one", tmp_path / "two").step < 10
 
 
 @needs_mpi

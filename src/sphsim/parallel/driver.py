@@ -29,6 +29,8 @@ import time as _time
 import traceback
 from pathlib import Path
 
+import numpy as np
+
 from .. import runner as _runner
 from ..config import ConfigError
 from ..io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
@@ -37,7 +39,7 @@ from ..probes import ProbeSet
 from ..case import find
 from ..simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter, Simulation
 from . import world
-from .domain import FRAME_FIELDS, Domain
+from .domain import CORE, FRAME_FIELDS, Domain
 from .model import DistributedVerlet, distribute
 from .probes import DistributedProbe
 from .solids import DistributedLeakCheck
@@ -81,18 +83,43 @@ class _View:
 class DistributedHealth:
     """:class:`~sphsim.monitors.HealthCheck` over the ranks: each scans its owned fluid, the
     first problem in single-process order (kind, then row) is the one reported, on every
-    rank alike; the last good state is a snapshot of the owned particles."""
+    rank alike; the last good state is a snapshot of the owned particles, and the local
+    layout it was taken in."""
 
     def __init__(self, dom, health: HealthCheck):
         self.dom, self.h = dom, health
         self.last_good = None
+        self._layout = None
 
     @property
     def problem(self):
         return self.h.problem
 
-    def start(self, st) -> None:
+    def _keep(self) -> None:
         self.last_good = self.dom.snapshot()
+        self._layout = self.dom.row      # (a rebuild or a reorder replaces the array)
+
+    def start(self, st) -> None:
+        self._keep()
+
+    def restore(self, sim) -> bool:
+        """Put the last good state back into the local state and synchronise its pressures
+        and wall states, as one process does before writing it: possible while the layout
+        is the one it was kept in (no neighbour-list rebuild since, so that the list is the
+        one one process keeps too). False otherwise: it is then written as kept."""
+        dom, snap, st = self.dom, self.last_good, sim.state
+        if snap is None or self._layout is not dom.row:
+            return False
+        for pack, at in ((snap["f"], np.arange(dom.nof)),
+                         (snap["w"], dom.nfl + np.arange(dom.now))):
+            for k, v in pack.items():
+                if k != "row":
+                    (getattr(st, k) if k in CORE else st.extra[k])[at] = v
+        st.time, st.step = snap["time"], snap["step"]
+        sim.integrator._place_solids(st, st.time)     # (the halo walls of moving solids)
+        sim.model.moved()
+        sim.integrator.sync(st)
+        return True
 
     def __call__(self, sim):
         dom, h = self.dom, self.h
@@ -104,7 +131,7 @@ class DistributedHealth:
         found = [f for f in dom.comm.allgather((int(code), row, gid, int(c), float(value)))
                  if f[0]]
         if not found:
-            self.last_good = dom.snapshot()
+            self._keep()
             return None
         code, _, gid, c, value = min(found)
 
@@ -365,7 +392,10 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
         last = comm.bcast(writer.last_step if root else None, root=0)
         if health.problem is not None and health.last_good is not None:
             snap = health.last_good
-            if last is None or snap["step"] > last:
+            step = snap["step"]
+            if health.restore(sim):
+                snap = None
+            if last is None or step > last:
                 write_frame(sim, snap)
             checkpoint(sim, snap)
         else:
