@@ -41,7 +41,7 @@ from ..simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter, Simu
 from . import world
 from .domain import CORE, FRAME_FIELDS, Domain
 from .model import DistributedVerlet, distribute
-from .probes import DistributedProbe
+from .probes import DistributedProbe, check as check_probe
 from .solids import DistributedLeakCheck
 
 __all__ = ["run_case", "resume_case"]
@@ -238,7 +238,7 @@ def run_case(case: str, out_dir, *, comm=None, **options):
         raise ConfigError(f"--steps must be ≥ 0, got {steps}")
     setup = mod.build(cfg)
     _runner._check_setup(setup, mod.name)
-    _bind_motions(setup)
+    _prepare(setup)
     planned = setup.t_end / setup.dt if steps is None else steps
     if planned > _runner.MAX_STEPS:
         raise ConfigError(f"this run would take {planned:.3g} steps; more than "
@@ -276,7 +276,7 @@ def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | 
     if t_end is not None:
         cfg = mod.with_end_time(cfg, _runner._end_time(t_end))
     setup = mod.build(cfg)
-    _bind_motions(setup)
+    _prepare(setup)
     if state.n != setup.state.n or state.n_fluid != setup.state.n_fluid:
         raise OutputError(f"checkpoint in '{out}' does not match its case's particle set")
     setup.state, setup.dt = state, dt
@@ -301,11 +301,14 @@ def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | 
                                          header=False))
 
 
-def _bind_motions(setup) -> None:
+def _prepare(setup) -> None:
     """Bind the solids' motions to the set-up's positions (before a resume replaces its
-    state by the checkpoint's, where the solids have moved)."""
+    state by the checkpoint's, where the solids have moved); refuse, before anything is
+    written, a probe of a kind without sampling over ranks."""
     for mo in setup.motions:
         mo.bind(setup.state)
+    for p in setup.probes:
+        check_probe(p)
 
 
 def _guarded(comm, fn):

@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..config import ConfigError
 from ..probes import EnergyProbe, ForceProbe, GaugeProbe, PointProbe
 
-__all__ = ["DistributedProbe"]
+__all__ = ["DistributedProbe", "check"]
 
 
 def _merge(dom, sub: dict):
@@ -42,15 +43,21 @@ def _merge(dom, sub: dict):
             if isinstance(sub[k], np.ndarray)}
 
 
+def check(probe) -> None:
+    """ConfigError unless ``probe`` is of a kind sampled over ranks (those of
+    :mod:`sphsim.probes`; a probe class of a case's own runs in one process)."""
+    if not isinstance(probe, (PointProbe, GaugeProbe, ForceProbe, EnergyProbe)):
+        raise ConfigError(f"probe '{probe.name}' ({type(probe).__name__}) has no sampling "
+                          "over MPI ranks; run it in one process")
+
+
 class DistributedProbe:
     """A probe of :mod:`sphsim.probes` sampled over the ranks of ``dom`` (a
     :class:`~sphsim.parallel.domain.Domain`): :meth:`sample` returns its values on rank 0,
     None on the other ranks (see the module docstring)."""
 
     def __init__(self, probe, dom):
-        if not isinstance(probe, (PointProbe, GaugeProbe, ForceProbe, EnergyProbe)):
-            raise TypeError(f"probe '{probe.name}': no distributed sampling for "
-                            f"{type(probe).__name__}")
+        check(probe)
         self.probe = probe
         self.dom = dom
         self.name, self.kind, self.every = probe.name, probe.kind, probe.every
