@@ -3,7 +3,7 @@
 Each particle's neighbour sums run in the single-process order on every rank (the rows of
 sphsim.parallel.nlist), so a run over 2 ranks must equal the 1-rank run bit for bit: the
 frames and the final checkpoint (every state array, the integrator's carried rates
-included) are compared with exact equality. Needs mpi4py and an mpiexec (the ``mpi``
+included) are compared with exact equality, and the probe files as text. Needs mpi4py and an mpiexec (the ``mpi``
 extra); the decomposition's unit tests below run without them.
 """
 from __future__ import annotations
