@@ -9,12 +9,39 @@ twice the fluid's linear density, dxw = dx/2 (§2). Each wall particle has mass
 Wall models (registry :data:`MODELS`, chosen by name; each documents what density and
 pressure wall particles carry and why):
 
-``lj`` — the seed's model (§2). Wall particles keep ρ = ρ0 and p = p(ρ0): they
-    take part in the density rate (carrying the wall's velocity, so the continuity equation
-    sees a solid, moving or not) and in the dissipative force (carrying the wall's velocity:
-    that is what imposes no-slip and lets a lid drive the flow), but not in the pressure
-    force; the Lennard-Jones repulsion (n1 = 12, n2 = 4, D, r0) alone keeps fluid out.
-    Cheap; the truncated pressure sum near the wall is left uncorrected.
+``lj`` — the seed's model (§2): walls at twice the fluid's linear density, the
+    Lennard-Jones repulsion (n1 = 12, n2 = 4, D, r0), and wall particles that are SPH
+    particles in every sum — the density rate (carrying the wall's velocity, so the
+    continuity equation sees a solid, moving or not), the pressure force and the
+    dissipative force. What the seed leaves open is chosen as follows (:class:`LJWalls`).
+
+    Density: the one the continuity equation (§5) gives a wall particle over its fluid
+    neighbours, dρ_w/dt = Σ_f m_f u_wf·∇_w w_wf, integrated exactly:
+    ρ_w = ρ_w(0) + Σ_f m_f [w_wf(t) − w_wf(0)] for a wall at rest or moving rigidly (pairs
+    within a rigid wall do not change and are left out; a surface velocity, as the
+    cavity's lid sliding along itself, moves no particle and counts as at rest). The
+    offsets Σ_f m_f w_wf(0) − ρ_w(0) are taken at the first evaluation and kept in
+    ``state.extra['wall_rho_offset']`` (checkpointed with the state). Pressure: p(ρ_w) by
+    the Tait law. A wall the fluid presses on is compressed as fluid would be and pushes
+    back with the fluid's own pressure there: the pressure sum at a wall has its full
+    support, and the fluid at a wall — at a corner, where two walls' particles share the
+    load — is held at the flow's density instead of being squeezed against walls that
+    carry no pressure. With the wall particles kept at ρ0 and p(ρ0) and out of the
+    pressure force, only the repulsion resists the fluid's pressure at the wall, and the
+    fluid piles up in the lid-driven cavity's downstream lid corner beyond the weakly
+    compressible limit. ρ_w is bounded below by ρ0: a wall pushes on the fluid and does not
+    pull it (without the bound a wall the fluid has left, as above a dam break's falling
+    free surface, keeps the low density of the fluid's departure and draws it back).
+
+    Dissipative force: wall particles carry Adami et al.'s ghost velocity 2 u_wall − ũ_w
+    (ũ_w the Shepard average of the fluid velocity around w, the refinement §2 names),
+    which continues the fluid's velocity through the wall; with the wall's own velocity
+    the no-slip condition is first order and the fluid slips along a moving wall.
+
+    Repulsion: the defaults r0 = wall spacing and D = ½ (c0 r0 / h)²
+    (:class:`~sphsim.model.WCSPH`) keep it a backstop that acts only within r0 of a wall
+    particle; the wall pressure is what holds the fluid at its density. One gather over
+    the wall particles per force evaluation, as ``adami``.
 ``adami`` — Adami, Hu & Adams (2012), *J. Comput. Phys.* 231:7057. Before each force
     evaluation the wall particles' pressure is extrapolated from the fluid, including the
     hydrostatic part of the body force, p_w = Σ_f (p_f + ρ_f g·x_wf) w_wf / Σ_f w_wf, their
@@ -43,11 +70,17 @@ import math
 
 import numpy as np
 
+from numba import njit, prange
+
+from .eos import tait_pressure
 from .forces import wall_state_sweep
+from .kernels import eval_f
+from .neighbors import min_image
 from .state import Kind, ParticleState
 
 __all__ = ["box_walls", "box_wall_geometry", "layers_for", "WallModel", "LJWalls",
-           "AdamiWalls", "AdamiMirrorWalls", "MODELS", "get_model"]
+           "AdamiWalls", "AdamiMirrorWalls", "MODELS", "get_model", "wall_fluid_sums",
+           "continuity_wall_state"]
 
 
 def layers_for(support_radius: float, dxw: float) -> int:
@@ -128,13 +161,99 @@ class WallModel:
         u_visc[state.n_fluid:] = state.u[state.n_fluid:]
 
 
+@njit(cache=True, parallel=True)
+def wall_fluid_sums(x, u, m, n_fluid, offsets, indices, L, breaks, coefs, h, mass_sum,
+                    u_visc):
+    """For every wall particle w ≥ n_fluid, over its fluid neighbours f:
+
+        mass_sum[w − n_fluid] = Σ_f m_f w_wf,    u_visc[w] = 2 u_w − Σ_f u_f w_wf / Σ_f w_wf
+
+    (the fluid mass within w's kernel and Adami et al.'s ghost velocity; u_visc[w] = u_w
+    for a wall particle with no fluid neighbour, which has no effect on the fluid)."""
+    n = x.shape[0]
+    d = x.shape[1]
+    three = d == 3
+    hinv = 1.0 / h
+    norm = hinv ** d
+    rmax2 = (breaks[breaks.shape[0] - 1] * h) ** 2
+    L2 = L[2] if three else 0.0
+    for w in prange(n_fluid, n):
+        # components as scalars: a per-particle temporary array would cost a heap allocation
+        sm = 0.0
+        sw = 0.0
+        su0 = 0.0
+        su1 = 0.0
+        su2 = 0.0
+        xw0 = x[w, 0]
+        xw1 = x[w, 1]
+        xw2 = x[w, 2] if three else 0.0
+        for j in range(offsets[w], offsets[w + 1]):
+            f = indices[j]
+            if f >= n_fluid:
+                continue
+            d0 = min_image(xw0 - x[f, 0], L[0])
+            d1 = min_image(xw1 - x[f, 1], L[1])
+            d2 = min_image(xw2 - x[f, 2], L2) if three else 0.0
+            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            if r2 >= rmax2:
+                continue
+            wk = eval_f(np.sqrt(r2) * hinv, breaks, coefs)
+            sm += m[f] * wk
+            sw += wk
+            su0 += u[f, 0] * wk
+            su1 += u[f, 1] * wk
+            if three:
+                su2 += u[f, 2] * wk
+        mass_sum[w - n_fluid] = sm * norm
+        if sw > 0.0:
+            u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
+            u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
+            if three:
+                u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
+        else:
+            for c in range(d):
+                u_visc[w, c] = u[w, c]
+
+
+@njit(cache=True)
+def continuity_wall_state(mass_sum, offset, n_fluid, rho0, K, xi, C, rho, p):
+    """Wall density and pressure of the ``lj`` model: for every wall particle w ≥ n_fluid,
+    ρ_w = max(mass_sum[w − n_fluid] − offset[w], ρ0) and p_w = p(ρ_w) (Tait, K = ρ0 c0²)."""
+    for w in range(n_fluid, rho.shape[0]):
+        r = max(mass_sum[w - n_fluid] - offset[w], rho0)
+        rho[w] = r
+        p[w] = tait_pressure(r, rho0, K, xi, C)
+
+
 class LJWalls(WallModel):
-    """The seed's wall model (see the module docstring): ρ0, p(ρ0), wall velocity, LJ."""
+    """The seed's wall model (see the module docstring): walls at twice the fluid's linear
+    density in every sum, their density by the continuity equation over the fluid
+    (bounded below by ρ0), their pressure by the Tait law, Adami et al.'s ghost velocity in
+    the dissipative force, and the Lennard-Jones repulsion."""
 
     name = "lj"
-    walls_in_pressure = False
+    walls_in_pressure = True
     uses_lj = True
     wall_spacing = 0.5
+
+    def update(self, model, state: ParticleState, u_visc: np.ndarray) -> None:
+        nf = state.n_fluid
+        if state.n == nf:
+            return
+        nl = model.neighbors
+        mass_sum = np.empty(state.n - nf)
+        wall_fluid_sums(state.x, state.u, state.m, nf, nl.offsets, nl.indices, model.box,
+                        model.kernel.breaks, model.kernel.coefs, model.h, mass_sum, u_visc)
+        off = state.extra.get("wall_rho_offset")
+        if off is None or off.shape != (state.n,):
+            # the continuity integral's start: ρ_w(0) at the first evaluation (zeros on the
+            # fluid rows, so that the fluid's reordering leaves the array as it is)
+            off = np.zeros(state.n)
+            off[nf:] = mass_sum - state.rho[nf:]
+            state.extra["wall_rho_offset"] = off
+        e = model.eos
+        continuity_wall_state(mass_sum, off, nf, e.rho0, e.rho0 * e.c0 * e.c0, e.xi, e.C,
+                              state.rho, state.p)
 
 
 class AdamiWalls(WallModel):

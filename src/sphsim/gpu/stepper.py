@@ -27,7 +27,7 @@ import numpy as np
 from ..config import ConfigError
 from ..forces import SweepSpec, _all_equal
 from ..shifting import Shifting
-from ..walls import AdamiWalls, WallModel
+from ..walls import AdamiWalls, LJWalls, WallModel
 from . import PRECISIONS, require
 from . import elementwise as ew
 from . import sweeps as sw
@@ -48,7 +48,10 @@ def check_supported(model, shifting, density_filter_every) -> None:
     if shifting is not None and type(shifting) is not Shifting:
         raise ConfigError(f"shifting law {type(shifting).__name__} has no device kernel")
     w = model.wall
-    if not isinstance(w, AdamiWalls) and type(w).update is not WallModel.update:
+    # (the lj wall state is checked at upload: a case without wall particles, as the
+    # periodic Taylor–Green vortex, runs on the device with it)
+    if (not isinstance(w, (AdamiWalls, LJWalls))
+            and type(w).update is not WallModel.update):
         raise ConfigError(f"wall model {w.name!r} has no device kernel")
 
 
@@ -81,6 +84,9 @@ class DeviceStepper:
         m = self.model
         n, d = state.x.shape
         nf = state.n_fluid
+        if isinstance(m.wall, LJWalls) and n > nf:
+            raise ConfigError(f"wall model {m.wall.name!r} (its continuity wall density) has "
+                              "no device kernel; use --device cpu or wall=adami")
         ex = state.extra
         self.n, self.nf, self.dim = n, nf, d
         dev = cuda.to_device
