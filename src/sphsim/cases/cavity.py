@@ -406,6 +406,9 @@ def _plot(c, frame, *, h, kernel, re, path):
 # the RMS over the bins, u and v each, in units of U
 PRIMARY_TARGETS = {(100, 50): 0.003, (100, 100): 0.0015, (100, 200): 0.001,
                    (400, 100): 0.004, (1000, 100): 0.01, (1000, 200): 0.005}
+# and for the seed's walls (``wall=lj``, §2), the project's bar for that model (no Ghia
+# target: the J^γ score's targets above are the default model's)
+LJ_PRIMARY_TARGETS = {(100, 50): 0.01}
 
 # RMS targets (u, v) in units of U against Ghia et al. for the J^γ (fluid + walls) score:
 # at nx = 50 within the spread of PySPH's own cavity (0.0075 / 0.0063), at nx = 100 below
@@ -430,14 +433,15 @@ def validate(result_dir, *, stream=None) -> list[dict]:
         return []
     c = write_validation(result_dir, re=re, stream=stream or io.StringIO())
     rows = [_primary_row(c["primary"], re, cfg, res)]
-    targets = TARGETS.get((int(re), int(cfg["nx"])))
+    targets = (None if cfg.get("wall") == "lj" else TARGETS.get((int(re), int(cfg["nx"]))))
     cv = c["vs_converged"]
     value = (f"{c['rms_u']:.4f} / {c['rms_v']:.4f} ({max(c['max_u'], c['max_v']):.3f}) "
              f"[{c['fluid_only']['rms_u']:.4f} / {c['fluid_only']['rms_v']:.4f}]")
     if cv:
         value += (f" {{{cv['rms_u']:.4f} / {cv['rms_v']:.4f}; Ghia {cv['ghia_rms_u']:.4f} / "
                   f"{cv['ghia_rms_v']:.4f}}}")
-    return rows + [{"validation": f"lid-driven cavity Re = {re:g} vs Ghia et al. (1982)",
+    lj = ", lj walls" if cfg.get("wall") == "lj" else ""
+    return rows + [{"validation": f"lid-driven cavity Re = {re:g} vs Ghia et al. (1982){lj}",
              "metric": "RMS error of u(x=0.5) / v(y=0.5), units of U (max); J^γ over fluid + "
                        "walls [fluid only] {against the converged finite-difference "
                        "solution, where packaged: sphsim; Ghia}",
@@ -452,9 +456,10 @@ def validate(result_dir, *, stream=None) -> list[dict]:
 
 def _primary_row(p: dict, re: float, cfg: dict, res) -> dict:
     """The validation row of the primary score (:func:`cavity_reference.fluid_score`)."""
-    t = PRIMARY_TARGETS.get((int(re), int(cfg["nx"])))
+    lj = cfg.get("wall") == "lj"
+    t = (LJ_PRIMARY_TARGETS if lj else PRIMARY_TARGETS).get((int(re), int(cfg["nx"])))
     return {"validation": f"lid-driven cavity Re = {re:g} vs the converged solution "
-                          "(fluid particles alone)",
+                          f"(fluid particles alone){', lj walls' if lj else ''}",
             "metric": "RMS (max) over dx-wide bins of the fluid particles' error within "
                       "0.75 dx of each centreline, frames of the last second, units of U: "
                       "u / v",
@@ -469,6 +474,7 @@ def _primary_row(p: dict, re: float, cfg: dict, res) -> dict:
 VALIDATIONS = {
     "cavity_re100": {"nx": 50, "re": 100.0, "t_end": 10.0},
     "cavity_re100_nx100": {"nx": 100, "re": 100.0, "t_end": 10.0},
+    "cavity_re100_lj": {"nx": 50, "re": 100.0, "t_end": 10.0, "wall": "lj"},
     "cavity_re400": {"nx": 100, "re": 400.0, "t_end": 30.0},     # t = 20 is not steady
     "cavity_re1000": {"nx": 50, "re": 1000.0, "t_end": 30.0},
     # at nx = 50 the kinetic energy still rises 2 % from t = 30 to 35 and is flat from 35
