@@ -12,7 +12,7 @@ from sphsim import kernels
 from sphsim.eos import Tait
 from sphsim.io import open_result
 from sphsim.model import WCSPH
-from sphsim.runner import run_case
+from sphsim.runner import resume_case, run_case
 from sphsim.state import Kind, ParticleState
 from sphsim.walls import box_walls, layers_for
 
@@ -99,3 +99,18 @@ def test_lj_cavity_nx20_runs_to_t2_without_a_health_stop(tmp_path):
         dev = max(dev, float(np.abs(rho - 1.0).max()))
     # the weakly compressible limit of the health check (it ran every step, at 10 %)
     assert dev < 0.10, dev
+
+
+def test_lj_cavity_resumed_equals_the_uninterrupted_run(tmp_path):
+    # the continuity integral's start (state.extra['wall_rho_offset']) is checkpointed:
+    # a resumed run continues the very same wall densities
+    over = {"nx": 12, "wall": "lj"}
+    whole = run_case("cavity", tmp_path / "whole", overrides=over, steps=60, overwrite=True,
+                     progress=False, threads=1, checkpoint_seconds=None)
+    run_case("cavity", tmp_path / "split", overrides=over, steps=30, overwrite=True,
+             progress=False, threads=1, checkpoint_seconds=None)
+    split = resume_case(tmp_path / "split", steps=60, progress=False, threads=1,
+                        checkpoint_seconds=None)
+    assert split.state.step == whole.state.step == 60
+    for a in ("x", "u", "rho", "p"):
+        np.testing.assert_array_equal(getattr(split.state, a), getattr(whole.state, a))
