@@ -15,8 +15,8 @@ pressure wall particles carry and why):
     continuity equation sees a solid, moving or not), the pressure force and the
     dissipative force. What the seed leaves open is chosen as follows (:class:`LJWalls`).
 
-    Density: the one the continuity equation (§5) gives a wall particle over its fluid
-    neighbours, dρ_w/dt = Σ_f m_f u_wf·∇_w w_wf, integrated exactly:
+    Density: the one the continuity equation (§5, its k = 1 form) gives a wall particle over
+    its fluid neighbours, dρ_w/dt = Σ_f m_f u_wf·∇_w w_wf, integrated exactly:
     ρ_w = ρ_w(0) + Σ_f m_f [w_wf(t) − w_wf(0)] for a wall at rest or moving rigidly (pairs
     within a rigid wall do not change and are left out; a surface velocity, as the
     cavity's lid sliding along itself, moves no particle and counts as at rest). The
