@@ -103,7 +103,13 @@ def main(argv=None) -> int:
     p.add_argument("--cpu-steps", type=int, default=3)
     p.add_argument("--cpu-all", action="store_true")
     a = p.parse_args(argv)
-    from sphsim.gpu import device_name
+    from sphsim.config import ConfigError
+    from sphsim.gpu import device_name, require
+    try:
+        require()
+    except ConfigError as e:   # a machine without a device: nothing to measure, no failure
+        print(f"not measured: {e}")
+        return 0
     rows = TINY if a.tiny else FULL
     if a.only:
         keep = set(a.only.split(","))
