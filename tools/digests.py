@@ -1,6 +1,6 @@
 """Digests of a short run of every case: the check that a refactor changes no bit.
 
-    python tools/digests.py [--steps 300] [--threads 1] [--only a,b] > digests.txt
+    python tools/digests.py [--steps 300] [--threads 1] [--only a,b] [--set k=v ...]
     diff digests_before.txt digests_after.txt
 
 Each case runs ``--steps`` steps at a small resolution (its ``SMALL`` size below) through
@@ -23,10 +23,11 @@ SMALL = {"cavity": 20, "poiseuille": 10, "couette": 10, "hydrostatic": 12,
          "cavity3d": 8, "taylor_green3d": 8, "elliptical_drop": 10, "standing_wave": 10}
 
 
-def digest(case: str, steps: int, threads: int, nx: int | None = None) -> str:
+def digest(case: str, steps: int, threads: int, nx: int | None = None,
+           settings: dict | None = None) -> str:
     from sphsim.runner import run_case
     with tempfile.TemporaryDirectory() as d:
-        over = {} if nx is None else {"nx": nx}
+        over = ({} if nx is None else {"nx": nx}) | (settings or {})
         sim = run_case(case, d, overrides=over, steps=steps, progress=False,
                        threads=threads, checkpoint_seconds=None)
         st = sim.state
@@ -42,11 +43,15 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--only", default="")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a case parameter for every case (e.g. wall=lj), as sphsim run --set")
     a = p.parse_args(argv)
+    from sphsim.config import parse_assignments
+    settings = parse_assignments(a.set)
     from sphsim import cases
     names = a.only.split(",") if a.only else cases.names()
     for name in names:
-        print(f"{name} {digest(name, a.steps, a.threads, SMALL.get(name))}", flush=True)
+        print(f"{name} {digest(name, a.steps, a.threads, SMALL.get(name), settings)}", flush=True)
     return 0
 
 

@@ -73,9 +73,7 @@ import numpy as np
 from numba import njit, prange
 
 from .eos import tait_pressure
-from .forces import wall_state_sweep
-from .kernels import eval_f
-from .neighbors import min_image
+from .forces import wall_fluid_gather, wall_state_sweep
 from .state import Kind, ParticleState
 
 __all__ = ["box_walls", "box_wall_geometry", "layers_for", "WallModel", "LJWalls",
@@ -176,34 +174,10 @@ def wall_fluid_sums(x, u, m, n_fluid, offsets, indices, L, breaks, coefs, h, mas
     hinv = 1.0 / h
     norm = hinv ** d
     rmax2 = (breaks[breaks.shape[0] - 1] * h) ** 2
-    L2 = L[2] if three else 0.0
+    g0 = np.zeros(d)   # no body force term: a + b g·x is m exactly
     for w in prange(n_fluid, n):
-        # components as scalars: a per-particle temporary array would cost a heap allocation
-        sm = 0.0
-        sw = 0.0
-        su0 = 0.0
-        su1 = 0.0
-        su2 = 0.0
-        xw0 = x[w, 0]
-        xw1 = x[w, 1]
-        xw2 = x[w, 2] if three else 0.0
-        for j in range(offsets[w], offsets[w + 1]):
-            f = indices[j]
-            if f >= n_fluid:
-                continue
-            d0 = min_image(xw0 - x[f, 0], L[0])
-            d1 = min_image(xw1 - x[f, 1], L[1])
-            d2 = min_image(xw2 - x[f, 2], L2) if three else 0.0
-            r2 = d0 * d0 + d1 * d1 + d2 * d2
-            if r2 >= rmax2:
-                continue
-            wk = eval_f(np.sqrt(r2) * hinv, breaks, coefs)
-            sm += m[f] * wk
-            sw += wk
-            su0 += u[f, 0] * wk
-            su1 += u[f, 1] * wk
-            if three:
-                su2 += u[f, 2] * wk
+        sw, sm, su0, su1, su2 = wall_fluid_gather(w, x, u, m, m, g0, n_fluid, offsets,
+                                                  indices, L, breaks, coefs, hinv, rmax2)
         mass_sum[w - n_fluid] = sm * norm
         if sw > 0.0:
             u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
