@@ -17,8 +17,10 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(VENV)/bin/sphsim validate cavity --re 100 --nx 50 --out $(OUT)/cavity_re100 --overwrite
 
+# one pytest worker a core (pytest-xdist), a test file to a worker: the suite's time is
+# mostly Numba compiling, one core a process; module fixtures run once
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --numprocesses auto --dist loadfile
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
