@@ -18,7 +18,8 @@ benchmark itself, not a measurement.
 Each run is one thread a rank, the 1- and 2-rank runs alternating, each in its own
 ``mpiexec``; per step it reports the time of the step and, from the domain's
 counters, its parts: halo refresh, rebuild (migration + halo rebuild + neighbour rows),
-migration and rebalancing alone, the gather + write of one output frame (rank 0), the halo
+migration and rebalancing alone, the write of one output frame as the driver writes it
+(a piece a rank joined by rank 0; on one rank, gathered and written by rank 0), the halo
 fraction (halo / owned particles) and the bytes a rank sends. The 1-rank runs also time the
 plain single-process step (sphsim.integrators.StormerVerlet) on the same state.
 
@@ -70,7 +71,8 @@ def inner(case: str, nx: int, steps: int) -> None:
     from sphsim import runner
     from sphsim.io import ResultWriter
     from sphsim.integrators import StormerVerlet
-    from sphsim.parallel.domain import FRAME_FIELDS, Domain
+    from sphsim.parallel.domain import Domain
+    from sphsim.parallel.driver import write_distributed_frame
     from sphsim.parallel.model import DistributedVerlet, distribute
     from sphsim.shifting import Shifting
     numba.set_num_threads(1)
@@ -126,22 +128,23 @@ def inner(case: str, nx: int, steps: int) -> None:
     umax = math.sqrt(comm.allreduce(u2, op=MPI.MAX))
     half_skin = 0.5 * (model.search_radius - model.kernel.radius(model.h))
     res["rebuild_every"] = half_skin / max(umax * setup.dt, 1e-300)
-    with tempfile.TemporaryDirectory() as d:
+    with tempfile.TemporaryDirectory() as d:   # one output frame, as the driver writes it
+        d = Path(comm.bcast(d if rank == 0 else None, root=0))
+        w = None
+        if rank == 0:
+            w = ResultWriter(d / "o", case=case, dim=st.dim, dx=model.dx, h=model.h,
+                             config=cfg, durable=False)
         comm.Barrier()
         t = time.perf_counter()
         dom.stats["gather_s"] = 0.0
         integ.sync(st)
-        g = dom.gather(fields=FRAME_FIELDS)
-        tg = time.perf_counter() - t
-        if rank == 0:
-            w = ResultWriter(Path(d) / "o", case=case, dim=st.dim, dx=model.dx, h=model.h,
-                             config=cfg, durable=False)
-            w.write_frame(g)
-            w.close()
+        write_distributed_frame(comm, dom, w, d / "o", durable=False)
         comm.Barrier()
-        res["gather_s"], res["output_s"] = tg, time.perf_counter() - t
+        res["gather_s"], res["output_s"] = dom.stats["gather_s"], time.perf_counter() - t
+        if rank == 0:
+            w.close()
     if P == 1:   # the plain single-process step on the same particles
-        del dom, st, g
+        del dom, st
         setup = mod.build(cfg)
         sv = StormerVerlet(setup.model, Shifting(A=shift) if shift else None)
         sv.initialize(setup.state)
@@ -185,10 +188,11 @@ def pingpong() -> None:
               flush=True)
 
 
-def _launch(n: int, args: list[str]) -> dict:
+def _launch(n: int, args: list[str], script: str = __file__) -> dict:
+    """``script args`` on ``n`` ranks, one thread each: its RESULT (or PINGPONG) line."""
     env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""),
                NUMBA_NUM_THREADS="1")
-    r = subprocess.run([_mpiexec(), "-n", str(n), sys.executable, __file__, *args],
+    r = subprocess.run([_mpiexec(), "-n", str(n), sys.executable, script, *args],
                        capture_output=True, text=True, env=env)
     for line in r.stdout.splitlines():
         if line.startswith(("RESULT ", "PINGPONG ")):
@@ -355,7 +359,7 @@ def _row(r: dict) -> str:
             f"rebuild {r.get('rebuild_one_s', 0):.2f} s (migration "
             f"{r.get('migrate_one_s', 0):.2f}, rebalancing {r.get('rebalance_one_s', 0):.2f}"
             f"), due every {r.get('rebuild_every', 0):.0f} steps; output frame "
-            f"{r['output_s']:.2f} s (gather {r['gather_s']:.2f}); halo fraction "
+            f"{r['output_s']:.2f} s (of which gather {r['gather_s']:.2f}); halo fraction "
             f"{r['halo_fraction']:.3f}; {r['bytes_sent'] / 1e6:.2f} MB sent a step; load "
             f"{r['load']:.1f}" + (f"; plain step {r['plain_step_s']:.3f} s"
                                   if "plain_step_s" in r else ""))

@@ -20,7 +20,7 @@ import pytest
 
 import sphsim
 from sphsim.io import (CHECKPOINT_FORMAT, RESULT_FORMAT, OutputError, ResultWriter,
-                       open_result, read_checkpoint, write_checkpoint)
+                       open_result, read_checkpoint, write_checkpoint, write_frame_piece)
 from sphsim.state import Kind, ParticleState
 
 SRC = str(Path(sphsim.__file__).resolve().parents[1])
@@ -261,6 +261,70 @@ def test_resume_cleans_leftovers(tmp_path):
     assert w.write_frame(make_state(2)) == 2
     w.close()
     assert_frame_is(open_result(tmp_path, check_frames=True).frame(2), 2)
+
+
+def write_pieces(w: ResultWriter, i: int, ranks: int, *, seed: int = 0) -> None:
+    """Frame ``i`` of make_state as ``ranks`` ranks write it: each its own rows, in a
+    shuffled order, with their places in the frame as ids; then the join."""
+    s = make_state(i)
+    order = np.random.default_rng(seed + i).permutation(s.n)
+    pieces = []
+    for r, rows in enumerate(np.array_split(order, ranks)):
+        fields = {k: getattr(s, k)[rows] for k in ("x", "u", "m", "rho", "p", "kind")}
+        pieces.append(write_frame_piece(w.out_dir, i, r, fields, rows,
+                                        durable=w.durable))
+    assert w.join_frame(s.time, s.step, pieces) == i
+
+
+def test_frames_joined_from_rank_pieces_read_as_one_writer_wrote_them(tmp_path,
+                                                                       monkeypatch):
+    """A run over MPI ranks writes a frame as a file a rank (its rows in its own order, and
+    their places in the frame) joined by virtual datasets: the reader returns the frame
+    in its order, as write_frame would have written it, from any working directory."""
+    out = tmp_path / "out"
+    with ResultWriter(out, case="demo", dim=2, dx=0.1, h=0.13, config={}) as w:
+        w.write_frame(make_state(0))                  # one process, then 3 ranks, then 2
+        write_pieces(w, 1, 3)
+        write_pieces(w, 2, 2)
+        write_pieces(w, 3, 1)
+    moved = tmp_path / "moved"
+    out.rename(moved)
+    monkeypatch.chdir(tmp_path.parent)
+    r = open_result(moved, check_frames=True)
+    assert r.n_frames == 4
+    for i in range(4):
+        assert_frame_is(r.frame(i), i)
+    assert sorted(p.name for p in (moved / "frames").glob("000002.*")) == [
+        "000002.h5", "000002.r00000.h5", "000002.r00001.h5"]
+    with h5py.File(moved / "result.h5") as f:   # through the links, as ParaView reads it
+        assert f["frames/000001/position"].is_virtual
+        assert sorted(f["frames/000001/id"][()]) == list(range(12))
+
+
+def test_a_missing_or_stray_piece(tmp_path):
+    """A virtual dataset reads a missing source as zeros: the reader refuses the frame
+    instead; resuming drops the pieces of frames the index does not list, and overwrite
+    removes every piece."""
+    out = tmp_path / "out"
+    with ResultWriter(out, case="demo", dim=2, dx=0.1, h=0.13, config={}) as w:
+        write_pieces(w, 0, 2)
+        write_pieces(w, 1, 2)
+        with pytest.raises(OutputError, match="frame piece missing"):
+            w.join_frame(1.0, 99, [("000002.r00000.h5", 4)])
+        write_frame_piece(out, 2, 0, {k: getattr(make_state(2), k) for k in
+                                      ("x", "u", "m", "rho", "p", "kind")}, np.arange(12))
+    assert (out / "frames" / "000002.r00000.h5").exists()     # written, never joined
+    ResultWriter.resume(out).close()
+    assert not (out / "frames" / "000002.r00000.h5").exists()
+    (out / "frames" / "000001.r00001.h5").unlink()
+    r = open_result(out)
+    assert_frame_is(r.frame(0), 0)
+    with pytest.raises(OutputError, match=r"000001\.r00001\.h5: frame piece missing"):
+        r.frame(1)
+    with pytest.raises(OutputError, match="frame piece missing"):
+        open_result(out, check_frames=True)
+    ResultWriter(out, case="demo", dim=2, dx=0.1, h=0.13, config={}, overwrite=True).close()
+    assert list((out / "frames").iterdir()) == []
 
 
 def test_damaged_results_raise_one_line_errors(tmp_path):

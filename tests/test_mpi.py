@@ -79,6 +79,10 @@ def test_cavity_two_ranks_equal_one_and_resume_on_one(tmp_path):
                 "--out", str(tmp_path / "two"), "--quiet")
     assert r.returncode == 0, r.stderr
     ck = _same_run(tmp_path / "one", tmp_path / "two")
+    # each rank wrote its own piece of every frame (joined by rank 0)
+    frames = tmp_path / "two" / "frames"
+    assert {p.name for p in frames.glob("000001.*")} == {
+        "000001.h5", "000001.r00000.h5", "000001.r00001.h5"}
     resume_case(tmp_path / "two", steps=60, progress=False, threads=1,
                 checkpoint_seconds=None)
     _one("cavity", tmp_path / "long", overrides={"nx": 16}, steps=60)
@@ -93,10 +97,12 @@ def test_cavity_two_ranks_equal_one_and_resume_on_one(tmp_path):
 @needs_mpi
 def test_taylor_green_periodic_two_ranks_equal_one(tmp_path):
     """Doubly periodic, no walls: halos across the periodic faces; mass and momentum as in
-    one process (the same bits)."""
-    one = _one("taylor_green", tmp_path / "one", overrides={"nx": 16}, steps=40)
+    one process (the same bits). The fluid is sorted into cell order every 10 steps: the
+    frames the ranks write in pieces come back in the particles' original order."""
+    one = _one("taylor_green", tmp_path / "one", overrides={"nx": 16, "reorder_every": 10},
+               steps=40)
     r = _mpirun(2, "run", "taylor_green", "--nx", "16", "--steps", "40", "--threads", "1",
-                "--out", str(tmp_path / "two"), "--quiet")
+                "--set", "reorder_every=10", "--out", str(tmp_path / "two"), "--quiet")
     assert r.returncode == 0, r.stderr
     ck = _same_run(tmp_path / "one", tmp_path / "two")
     st = one.state

@@ -17,6 +17,11 @@ Layout of an output directory ``DIR``::
         attrs   time (float), step (int)
         position (N, d) float64   velocity (N, d) float64
         density, pressure, mass (N,) float64   kind (N,) int8 (0 = fluid)
+    DIR/frames/NNNNNN.rRRRRR.h5   a run over MPI ranks: rank R's particles of frame N (the
+                           six fields and ``id``, each row's place in the frame), written
+                           by that rank; frames/NNNNNN.h5 then holds virtual datasets,
+                           the pieces one after another in rank order, its ``id`` their
+                           places, and attrs ``pieces`` (their names)
     DIR/result.xdmf        XDMF 3 temporal collection of Polyvertex grids that names the
                            frame files' datasets directly (``frames/NNNNNN.h5:/position``)
     DIR/checkpoint.h5      the latest restart point (:func:`write_checkpoint`)
@@ -60,8 +65,8 @@ from .checkpoints import read_checkpoint, write_checkpoint
 from .files import (CHECKPOINT_FILE, CHECKPOINT_FORMAT, FRAMES_DIR, LOCK_FILE, RESULT_FILE,
                     RESULT_FORMAT, XDMF_FILE, OutputError)
 from .reader import Result, open_result
-from .writer import ResultWriter
+from .writer import ResultWriter, write_frame_piece
 
-__all__ = ["OutputError", "ResultWriter", "Result", "open_result",
+__all__ = ["OutputError", "ResultWriter", "write_frame_piece", "Result", "open_result",
            "write_checkpoint", "read_checkpoint",
            "RESULT_FORMAT", "CHECKPOINT_FORMAT"]

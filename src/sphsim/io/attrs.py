@@ -114,7 +114,8 @@ def _dataset(group, name: str, where: str) -> h5py.Dataset:
 
 
 def _check_dataset(ds: h5py.Dataset, where: str, *, dtype=None, shape=None) -> None:
-    """Shape and dtype as expected, and its bytes really stored (not a bare header)."""
+    """Shape and dtype as expected, and its bytes really stored (not a bare header; a
+    virtual dataset stores none: its sources are checked by the caller)."""
     if ds.shape is None:
         raise OutputError(f"{where}: empty dataspace")
     if dtype is not None and ds.dtype != np.dtype(dtype):
@@ -124,7 +125,7 @@ def _check_dataset(ds: h5py.Dataset, where: str, *, dtype=None, shape=None) -> N
     if shape is not None and ds.shape != tuple(shape):
         raise OutputError(f"{where}: shape {ds.shape}, expected {tuple(shape)}")
     nbytes = int(np.prod(ds.shape, dtype=np.int64)) * ds.dtype.itemsize
-    if nbytes and ds.id.get_storage_size() < nbytes:
+    if nbytes and not ds.is_virtual and ds.id.get_storage_size() < nbytes:
         raise OutputError(f"{where}: data missing ({ds.id.get_storage_size()} of "
                           f"{nbytes} bytes stored)")
 

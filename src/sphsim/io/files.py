@@ -28,7 +28,8 @@ LOCK_FILE = ".sphsim.lock"
 _FRAME_FIELDS = (("position", "x", True), ("velocity", "u", True),
                  ("density", "rho", False), ("pressure", "p", False),
                  ("mass", "m", False), ("kind", "kind", False))
-_FRAME_FILE_RE = re.compile(r"^(\d{6,})\.h5(\.tmp)?$")
+# a frame file, or one rank's piece of a frame (NNNNNN.rRRRRR.h5) and their temporaries
+_FRAME_FILE_RE = re.compile(r"^(\d{6,})(?:\.r\d{5,})?\.h5(\.tmp)?$")
 
 
 class OutputError(Exception):
@@ -43,6 +44,11 @@ def _one_line(exc: BaseException) -> str:
 
 def _frame_name(i: int) -> str:
     return f"{i:06d}"
+
+
+def _piece_name(i: int, rank: int) -> str:
+    """The file of rank ``rank``'s particles of frame ``i`` (a run over MPI ranks)."""
+    return f"{_frame_name(i)}.r{rank:05d}.h5"
 
 
 

@@ -110,7 +110,8 @@ class _Index:
 
 def _read_frame_file(path: Path, *, dim: int, time: float, step: int, n: int,
                      data: bool) -> dict | None:
-    """Check one frame file against the index; its arrays if ``data``."""
+    """Check one frame file against the index; its arrays if ``data``, in the frame's
+    order (a frame joined from the pieces of MPI ranks is put in order by its ``id``)."""
     where = str(path)
     if not path.is_file():
         raise OutputError(f"{where}: frame file missing")
@@ -120,6 +121,22 @@ def _read_frame_file(path: Path, *, dim: int, time: float, step: int, n: int,
             if t != time or s != step:
                 raise OutputError(f"{where}: time/step ({t}, {s}) differ from the index "
                                   f"({time}, {step})")
+            ids = None
+            if "pieces" in f.attrs:   # a virtual dataset reads a missing source as zeros
+                for name in f.attrs["pieces"]:
+                    name = name.decode() if isinstance(name, bytes) else str(name)
+                    if not (path.parent / name).is_file():
+                        raise OutputError(f"{path.parent / name}: frame piece missing")
+                ds = _dataset(f, "id", where)
+                _check_dataset(ds, f"{where}:/id", dtype=np.int64, shape=(n,))
+                if data:
+                    ids = ds[()]
+                    seen = np.zeros(n, dtype=bool)
+                    if n and (ids.min() < 0 or ids.max() >= n):
+                        raise OutputError(f"{where}: id out of range")
+                    seen[ids] = True
+                    if not seen.all():
+                        raise OutputError(f"{where}: id is not a permutation of the rows")
             out = {}
             for name, _, vector in _FRAME_FIELDS:
                 ds = _dataset(f, name, where)
@@ -127,7 +144,12 @@ def _read_frame_file(path: Path, *, dim: int, time: float, step: int, n: int,
                                dtype=np.int8 if name == "kind" else np.float64,
                                shape=(n, dim) if vector else (n,))
                 if data:
-                    out[name] = ds[()]
+                    a = ds[()]
+                    if ids is not None:
+                        b = np.empty_like(a)
+                        b[ids] = a
+                        a = b
+                    out[name] = a
     except OutputError:
         raise
     except _READ_ERRORS as exc:
@@ -136,4 +158,3 @@ def _read_frame_file(path: Path, *, dim: int, time: float, step: int, n: int,
         return None
     out["time"], out["step"] = time, step
     return out
-

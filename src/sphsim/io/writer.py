@@ -18,7 +18,7 @@ from ..state import ParticleState
 from .attrs import _to_json
 from .files import (_FRAME_FIELDS, _FRAME_FILE_RE, FRAMES_DIR, RESULT_FILE, XDMF_FILE,
                     OutputError, _atomic_h5, _atomic_text, _DirLock, _frame_name,
-                    _fsync_dir, _one_line, _output_files)
+                    _fsync_dir, _one_line, _output_files, _piece_name)
 from .index import _Index, _read_frame_file
 from .xdmf import _xdmf_document, _xdmf_grid
 
@@ -110,6 +110,51 @@ def _write_frame_file(path: Path, state: ParticleState, time: float, step: int, 
             f.create_dataset(name, data=data)
 
     _atomic_h5(path, build, durable=durable)
+
+
+def write_frame_piece(out_dir, i: int, rank: int, fields: dict, ids: np.ndarray, *,
+                      durable: bool = True) -> tuple[str, int]:
+    """Rank ``rank``'s particles of frame ``i``: ``fields`` (the ParticleState attribute
+    names of the frame's six fields, rows in any order) and ``ids``, each row's place in
+    the frame. Written under a temporary name, fsynced if ``durable``, renamed; the
+    directory is synced when rank 0 joins the frame (:meth:`ResultWriter.join_frame`).
+    Returns (file name, rows)."""
+    name = _piece_name(i, rank)
+    ids = np.asarray(ids, dtype=np.int64)
+
+    def build(f):
+        for dataset, attr, _ in _FRAME_FIELDS:
+            f.create_dataset(dataset, data=fields[attr])
+        f.create_dataset("id", data=ids)
+
+    _atomic_h5(Path(out_dir) / FRAMES_DIR / name, build, durable=durable, sync_dir=False)
+    return name, int(ids.shape[0])
+
+
+def _write_joined_frame(path: Path, pieces: list, dim: int, time: float, step: int, *,
+                        durable: bool) -> int:
+    """A frame file whose datasets are virtual: the pieces one after another."""
+    import h5py
+    n = sum(c for _, c in pieces)
+
+    def build(f):
+        f.attrs["time"], f.attrs["step"] = time, np.int64(step)
+        f.attrs["pieces"] = [name for name, _ in pieces]
+        for dataset, _, vector in _FRAME_FIELDS + (("id", "id", False),):
+            shape = (dim,) if vector else ()
+            dtype = np.int8 if dataset == "kind" else (
+                np.int64 if dataset == "id" else np.float64)
+            lay = h5py.VirtualLayout(shape=(n,) + shape, dtype=dtype)
+            at = 0
+            for name, c in pieces:
+                if c:
+                    lay[at: at + c] = h5py.VirtualSource(name, dataset, shape=(c,) + shape,
+                                                         dtype=dtype)
+                at += c
+            f.create_virtual_dataset(dataset, lay)
+
+    _atomic_h5(path, build, durable=durable)
+    return n
 
 
 class ResultWriter:
@@ -228,25 +273,51 @@ class ResultWriter:
 
     # -- writing
 
-    def write_frame(self, state: ParticleState) -> int:
-        """Write one frame (``state.time``, ``state.step``); returns its index.
-
-        When this returns, the frame is listed in ``result.h5`` and, unless
-        ``durable=False``, on disk.
-        """
+    def _next_frame(self, time, step) -> tuple[float, int]:
+        """The next frame's (time, step), checked: writable, finite, steps not going back."""
         self._check_writable()
-        if state.dim != self.dim:
-            raise OutputError(f"frame has dim {state.dim}, result has dim {self.dim}")
-        time, step = float(state.time), int(state.step)
+        time, step = float(time), int(step)
         if not math.isfinite(time):
             raise OutputError(f"frame time {time} is not finite")
         steps = self._series.index.steps
         if steps and step < steps[-1]:
             raise OutputError(f"frame step {step} is before the last frame's step "
                               f"{steps[-1]} (truncate_after_step first)")
+        return time, step
+
+    def write_frame(self, state: ParticleState) -> int:
+        """Write one frame (``state.time``, ``state.step``); returns its index.
+
+        When this returns, the frame is listed in ``result.h5`` and, unless
+        ``durable=False``, on disk.
+        """
+        if state.dim != self.dim:
+            raise OutputError(f"frame has dim {state.dim}, result has dim {self.dim}")
+        time, step = self._next_frame(state.time, state.step)
         path = self.out_dir / FRAMES_DIR / f"{_frame_name(len(self._series))}.h5"
         _write_frame_file(path, state, time, step, durable=self._series.durable)
         return self._series.append(time, step, state.n)
+
+    def join_frame(self, time: float, step: int, pieces: list) -> int:
+        """List one frame that the ranks of a distributed run wrote in pieces
+        (:func:`write_frame_piece`, ``pieces`` = their (name, rows) in rank order) as frame
+        ``n_frames``: a frame file of virtual datasets over the pieces, read by
+        :class:`Result` as any other frame (its rows put in place by the pieces' ids).
+        Returns its index."""
+        time, step = self._next_frame(time, step)
+        i = len(self._series)
+        frames = self.out_dir / FRAMES_DIR
+        for name, _ in pieces:
+            if name != Path(name).name or not (frames / name).is_file():
+                raise OutputError(f"{frames / name}: frame piece missing")
+        n = _write_joined_frame(frames / f"{_frame_name(i)}.h5", list(pieces), self.dim,
+                                time, step, durable=self._series.durable)
+        return self._series.append(time, step, n)
+
+    @property
+    def durable(self) -> bool:
+        """Whether every file is fsynced (see the constructor)."""
+        return self._series.durable
 
     def truncate_after_step(self, step: int) -> int:
         """Drop the frames with step > ``step`` (resuming from an older checkpoint).

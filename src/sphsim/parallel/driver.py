@@ -1,12 +1,14 @@
 """The distributed driver: ``sphsim run`` / ``resume`` over MPI ranks, one result per run.
 
 Every rank builds the case (or reads the checkpoint), keeps the particles of its subdomain
-(:class:`~sphsim.parallel.domain.Domain`) and steps them (:mod:`.model`). Rank 0 alone
-writes: at each frame and checkpoint it gathers the owned particles of all ranks into the
+(:class:`~sphsim.parallel.domain.Domain`) and steps them (:mod:`.model`). Output is one
+result whatever the rank count: at each frame every rank writes its own particles to its
+own file (:func:`sphsim.io.write_frame_piece`) and rank 0 joins them into the frame file
+(:meth:`~sphsim.io.ResultWriter.join_frame`, virtual datasets), which the reader returns
+in the particles' order as one process wrote it — on one rank, rank 0 writes the frame
+itself. At each checkpoint rank 0 gathers the owned particles of all ranks into the
 single-process layout (rows in single-process order, ``extra['id']`` once reordered) and
-calls the writers of :mod:`sphsim.io`, so ``result.h5`` / ``result.xdmf`` and
-``checkpoint.h5`` are exactly what one process writes, and a checkpoint of N ranks resumes
-on M. Decisions that must agree on every rank are taken collectively: the Verlet rebuild
+writes it as one process does, so a checkpoint of N ranks resumes on M. Decisions that must agree on every rank are taken collectively: the Verlet rebuild
 (max), δt-limiting |u|max (max), the health check (the first problem in single-process
 order over all ranks), a stop criterion (evaluated on rank 0 over the gathered state and
 broadcast), wall-clock schedules (rank 0's clock, broadcast), an interrupt (any rank's),
@@ -33,7 +35,8 @@ import numpy as np
 
 from .. import runner as _runner
 from ..config import ConfigError
-from ..io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
+from ..io import (OutputError, ResultWriter, read_checkpoint, write_checkpoint,
+                  write_frame_piece)
 from ..monitors import HealthCheck, scan
 from ..probes import ProbeSet
 from ..case import find
@@ -44,7 +47,7 @@ from .model import DistributedVerlet, distribute
 from .probes import DistributedProbe, check as check_probe
 from .solids import DistributedLeakCheck
 
-__all__ = ["run_case", "resume_case"]
+__all__ = ["run_case", "resume_case", "write_distributed_frame"]
 
 
 def _collective(comm, fn):
@@ -364,9 +367,10 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
                          EverySteps(max(o["check_every"], 10)), "leak")
     sim.add_callback(health, EverySteps(o["check_every"]), "health")
 
+    durable = comm.bcast(writer.durable if root else None, root=0)
+
     def write_frame(s, snap=None):
-        g = dom.gather(snap, fields=None if snap is not None else FRAME_FIELDS)
-        _collective(comm, lambda: writer.write_frame(g))
+        write_distributed_frame(comm, dom, writer, out, snap=snap, durable=durable)
 
     def checkpoint(s, snap=None):
         if snap is None:
@@ -423,6 +427,42 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
               f"rebuild {s['rebuild_s']:.2f} s, gather {s['gather_s']:.2f} s, "
               f"{s['n_rebalance']} rebalances)", file=stream)
     return sim
+
+
+def write_distributed_frame(comm, dom, writer, out, *, snap=None, durable: bool = True,
+                            pieces: bool | None = None) -> None:
+    """One output frame of a distributed run (``writer``: rank 0's ResultWriter of ``out``).
+
+    With ``pieces`` (the default on more than one rank) each rank writes its own particles
+    (:func:`sphsim.io.write_frame_piece`) and rank 0 joins the pieces into the frame file
+    (:meth:`~sphsim.io.ResultWriter.join_frame`); otherwise rank 0 gathers the particles
+    and writes the frame as one process does. ``benchmarks/bench_mpi_output.py`` measures
+    the two."""
+    if pieces is None:
+        pieces = comm.Get_size() > 1
+    if not pieces:
+        g = dom.gather(snap, fields=None if snap is not None else FRAME_FIELDS)
+        _collective(comm, lambda: writer.write_frame(g))
+        return
+    snap = dom.snapshot(FRAME_FIELDS) if snap is None else snap
+    i = comm.bcast(writer.n_frames if comm.Get_rank() == 0 else None, root=0)
+    f, w = snap["f"], snap["w"]
+    key = "id" if "id" in f else "row"    # the frame's order: the particles' original rows
+    piece = err = None
+    try:
+        piece = write_frame_piece(out, i, comm.Get_rank(),
+                                  {k: np.concatenate([f[k], w[k]]) for k in CORE},
+                                  np.concatenate([f[key], w[key]]), durable=durable)
+    except OutputError as e:
+        err = str(e)
+    got = comm.gather((piece, err), root=0)
+
+    def join():
+        bad = [e for _, e in got if e is not None]
+        if bad:
+            raise OutputError(bad[0])
+        writer.join_frame(snap["time"], snap["step"], [q for q, _ in got])
+    _collective(comm, join)
 
 
 def _root_criterion(dom, crit):
