@@ -6,6 +6,8 @@ numba.cuda when it is imported, which the rest of the suite must not see. The si
 runs each thread as Python, so the cases are tiny and cover each feature once:
 
 - cavity (nx 8): Adami walls, a moving lid, particle shifting with the transport stress;
+  and with the seed's walls (wall=lj: twice the fluid's linear density, their continuity
+  density, the Lennard-Jones repulsion), 10 steps;
 - dam_break (nx 6): free surface, δ-SPH (Fourtakas), gravity, Tait ξ = 7;
 - poiseuille (nx 6): a periodic axis with walls and a body force;
 - taylor_green (nx 6): a periodic box without walls, float64 and float32 storage;
@@ -13,7 +15,7 @@ runs each thread as Python, so the cases are tiny and cover each feature once:
 
 couette, hydrostatic, cavity3d and dam_break3d add no feature to these and are left out
 (the simulator's time; each agrees to 1e-14 when run by hand through the same worker).
-taylor_green3d runs 6 steps, the others 20. h = dx where the case allows it (fewer
+taylor_green3d runs 6 steps, cavity_lj 10, the others 20. h = dx where the case allows it (fewer
 neighbours; the same code). Skipped where numba-cuda is not installed.
 """
 import json
@@ -31,6 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 H1 = "h_over_dx=1.0"
 CASES = {   # name: (case, nx, steps, overrides...)
     "cavity": ("cavity", 8, 20),
+    "cavity_lj": ("cavity", 8, 10, "wall=lj"),
     "dam_break": ("dam_break", 6, 20),
     "poiseuille": ("poiseuille", 6, 20, H1),
     "taylor_green": ("taylor_green", 6, 20, H1),

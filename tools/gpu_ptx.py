@@ -50,8 +50,9 @@ def sweeps(d, G) -> int:
                        0.1, np.zeros((1, d)), np.zeros(1), 0.0, 0.1, z, X, z,
                        np.zeros((NF, d)), np.zeros(NF), np.zeros((NF, d)))
         x64, v64 = np.zeros((N, d)), np.zeros(N)
-        tot += ptx(sw.make_wall_state(m.kernel), x64, x64, v64, v64, NF, N, I, NB, z, 0.1, z,
-                   np.zeros(4), X)
+        for lj in (False, True):
+            tot += ptx(sw.make_wall_state(m.kernel, lj), x64, x64, v64, v64, v64, NF, N, I,
+                       NB, z, 0.1, z, np.zeros(4), X, v64, True)
     x64, v64 = np.zeros((N, d)), np.zeros(N)
     tot += ptx(sw.factors, v64, v64, v64, 1.0, N, v, v, v, v)
     tot += ptx(ew.copy2, X, x64, 0, N) + ptx(ew.copy1, v, v64, 0, N)

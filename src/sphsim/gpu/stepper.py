@@ -37,7 +37,7 @@ from .search import DeviceNeighbors
 __all__ = ["DeviceStepper"]
 
 # the state.extra arrays the device advances (the others are carried, permuted on sync)
-_MANAGED = ("drho_dt", "acc", "u_shift", "x_nlist", "id")
+_MANAGED = ("drho_dt", "acc", "u_shift", "x_nlist", "id", "wall_rho_offset")
 
 
 def check_supported(model, shifting, density_filter_every) -> None:
@@ -48,8 +48,6 @@ def check_supported(model, shifting, density_filter_every) -> None:
     if shifting is not None and type(shifting) is not Shifting:
         raise ConfigError(f"shifting law {type(shifting).__name__} has no device kernel")
     w = model.wall
-    # (the lj wall state is checked at upload: a case without wall particles, as the
-    # periodic Taylor–Green vortex, runs on the device with it)
     if (not isinstance(w, (AdamiWalls, LJWalls))
             and type(w).update is not WallModel.update):
         raise ConfigError(f"wall model {w.name!r} has no device kernel")
@@ -84,9 +82,6 @@ class DeviceStepper:
         m = self.model
         n, d = state.x.shape
         nf = state.n_fluid
-        if isinstance(m.wall, LJWalls) and n > nf:
-            raise ConfigError(f"wall model {m.wall.name!r} (its continuity wall density) has "
-                              "no device kernel; use --device cpu or wall=adami")
         ex = state.extra
         self.n, self.nf, self.dim = n, nf, d
         dev = cuda.to_device
@@ -126,6 +121,13 @@ class DeviceStepper:
         else:
             self.wall_n = dev(np.zeros((1, d)))
             self.wall_d = dev(np.zeros(1))
+        # the lj walls' continuity offset (state.extra['wall_rho_offset'], zero on fluid
+        # rows): carried on, or set at the first wall state (as the CPU's LJWalls.update)
+        off = ex.get("wall_rho_offset")
+        self._lj = isinstance(m.wall, LJWalls) and n > nf
+        self._off_init = self._lj and (off is None or off.shape != (n,))
+        self.wall_off = dev(np.zeros(n) if off is None or off.shape != (n,)
+                            else np.ascontiguousarray(off, dtype=float))
         self.L = dev(np.asarray(m.box, dtype=float))
         self.g = dev(np.asarray(m.body_acceleration, dtype=float))
         self.delta_g = dev(np.asarray(m._delta_g, dtype=float))
@@ -156,6 +158,8 @@ class DeviceStepper:
         if self.shifting is not None or "u_shift" in ex:
             ex["u_shift"] = self.du.copy_to_host()
         ex["x_nlist"] = self.x0.copy_to_host()
+        if self._lj and not self._off_init:
+            ex["wall_rho_offset"] = self.wall_off.copy_to_host()
         if self._with_ids:
             ids = self.ids.copy_to_host()
             _permute_carried(ex, self._ids_up, ids, self.n, self.nf)
@@ -253,11 +257,13 @@ class DeviceStepper:
         if not predicted:
             ew.copy2[blocks(nf), TPB](self.uvisc, self.u, 0, nf)
         if n > nf:
-            if isinstance(m.wall, AdamiWalls):
+            if isinstance(m.wall, (AdamiWalls, LJWalls)):
                 nb = self.nb
-                sw.make_wall_state(m.kernel)[blocks(n - nf), TPB](
-                    self.x, self.u, self.rho, self.p, nf, n, nb.cnt, nb.nbr, self.L,
-                    float(m.h), self.g, self.eos, self.uvisc)
+                sw.make_wall_state(m.kernel, lj=self._lj)[blocks(n - nf), TPB](
+                    self.x, self.u, self.m, self.rho, self.p, nf, n, nb.cnt, nb.nbr, self.L,
+                    float(m.h), self.g, self.eos, self.uvisc, self.wall_off,
+                    self._off_init)
+                self._off_init = False
             else:
                 ew.copy2[blocks(n - nf), TPB](self.uvisc, self.u, nf, n)
 

@@ -1,5 +1,5 @@
-"""The solver's sweeps as CUDA kernels: the fused density / force gather, the Adami wall
-state, the per-particle factors and the Tait law — one thread per particle, no atomics.
+"""The solver's sweeps as CUDA kernels: the fused density / force gather, the wall state
+(Adami's, or the lj walls' continuity density), the per-particle factors and the Tait law — one thread per particle, no atomics.
 
 The pair terms are not rewritten here: the kernels call the scalar ``@njit`` functions of
 :mod:`sphsim.pairs` (:func:`~sphsim.pairs.pressure_pair`, ``viscous_pair``, ...),
@@ -231,22 +231,34 @@ def _make_sweep(spec, BODY, BREAKS, FRCOEFS):
     return sweep
 
 
-def make_wall_state(kernel):
-    """The Adami, Hu & Adams (2012) wall state of :func:`sphsim.forces.wall_state_sweep`
-    for ``kernel`` (its table a constant of the compiled kernel), one thread per wall
-    particle w ≥ n_fluid; ``eos`` = (ρ0, c0, ξ, C). Writes p[w], rho[w] (the state's,
-    float64) and u_visc[w] (the gather array)."""
-    key = ("wall", kernel.breaks.tobytes(), kernel.coefs.tobytes())
+def make_wall_state(kernel, lj: bool = False):
+    """The wall state for ``kernel`` (its table a constant of the compiled kernel), one
+    thread per wall particle w ≥ n_fluid, over its fluid neighbours; ``eos`` = (ρ0, c0, ξ,
+    C). Writes p[w], rho[w] (the state's, float64) and u_visc[w] (the gather array):
+
+    - Adami, Hu & Adams (2012), :func:`sphsim.forces.wall_state_sweep` (``lj`` false);
+    - the continuity walls of the ``lj`` model (:class:`sphsim.walls.LJWalls`):
+      :func:`sphsim.walls.wall_fluid_sums` then :func:`sphsim.walls.continuity_wall_state`,
+      ρ_w = max(Σ_f m_f W_wf − offset_w, ρ0), with ``init`` first setting
+      offset_w = Σ_f m_f W_wf − ρ_w (the continuity integral's start, as the CPU's first
+      evaluation sets it).
+
+    The gather is that of :func:`sphsim.forces.wall_fluid_gather` (a = p, b = ρ with the
+    body force; a = m without), the CSR row become a padded row of the device list."""
+    key = ("wall", bool(lj), kernel.breaks.tobytes(), kernel.coefs.tobytes())
     f = _VARIANTS.get(key)
     if f is None:
-        f = _VARIANTS[key] = _make_wall_state(np.array(kernel.breaks), np.array(kernel.coefs))
+        f = _VARIANTS[key] = _make_wall_state(np.array(kernel.breaks),
+                                              np.array(kernel.coefs), bool(lj))
     return f
 
 
-def _make_wall_state(breaks, coefs):
+def _make_wall_state(breaks, coefs, LJ):
     @cuda.jit
-    def wall_state(x, u, rho, p, n_fluid, n, cnt, nbr, L, h, g, eos, u_visc):
-        # (13 parameters: those of the CPU wall sweep, the Tait constants in one array)
+    def wall_state(x, u, m, rho, p, n_fluid, n, cnt, nbr, L, h, g, eos, u_visc, offset,
+                   init):
+        # (16 parameters: those of the CPU wall sweeps, the Tait constants in one array;
+        # m, offset and init are read by the lj walls only)
         for w in range(n_fluid + cuda.grid(1), n, cuda.gridsize(1)):
             d = x.shape[1]
             three = d == 3
@@ -260,7 +272,7 @@ def _make_wall_state(breaks, coefs):
             g2 = g[2] if three else 0.0
             L2 = L[2] if three else 0.0
             sw = 0.0
-            sp = 0.0
+            sa = 0.0
             su0 = 0.0
             su1 = 0.0
             su2 = 0.0
@@ -277,25 +289,37 @@ def _make_wall_state(breaks, coefs):
                 r2 = d0 * d0 + d1 * d1 + d2 * d2
                 if r2 >= rmax2:
                     continue
-                gx = g[0] * d0 + g[1] * d1 + g2 * d2
                 wk = eval_f(math.sqrt(r2) * hinv, breaks, coefs)
                 sw += wk
-                sp += (p[f] + rho[f] * gx) * wk
+                if LJ:
+                    sa += m[f] * wk
+                else:
+                    gx = g[0] * d0 + g[1] * d1 + g2 * d2
+                    sa += (p[f] + rho[f] * gx) * wk
                 su0 += u[f, 0] * wk
                 su1 += u[f, 1] * wk
                 if three:
                     su2 += u[f, 2] * wk
-            if sw > 0.0:
-                pw = sp / sw
+            if LJ:
+                ms = sa * hinv ** d
+                if init:
+                    offset[w] = ms - rho[w]
+                r = max(ms - offset[w], rho0)
+                rho[w] = r
+                p[w] = tait_pressure(r, rho0, K, xi, C)
+            elif sw > 0.0:
+                pw = sa / sw
                 p[w] = pw
                 rho[w] = tait_density(pw, rho0, K, xi, C)
+            else:
+                p[w] = tait_pressure(rho0, rho0, K, xi, C)
+                rho[w] = rho0
+            if sw > 0.0:
                 u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
                 u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
                 if three:
                     u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
             else:
-                p[w] = tait_pressure(rho0, rho0, K, xi, C)
-                rho[w] = rho0
                 for c in range(d):
                     u_visc[w, c] = u[w, c]
 
