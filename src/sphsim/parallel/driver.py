@@ -4,17 +4,18 @@ Every rank builds the case (or reads the checkpoint), keeps the particles of its
 (:class:`~sphsim.parallel.domain.Domain`) and steps them (:mod:`.model`). Output is one
 result whatever the rank count: at each frame every rank writes its own particles to its
 own file (:func:`sphsim.io.write_frame_piece`) and rank 0 joins them into the frame file
-(:meth:`~sphsim.io.ResultWriter.join_frame`, virtual datasets), which the reader returns
-in the particles' order as one process wrote it — on one rank, rank 0 writes the frame
-itself. At each checkpoint rank 0 gathers the owned particles of all ranks into the
-single-process layout (rows in single-process order, ``extra['id']`` once reordered) and
-writes it as one process does, so a checkpoint of N ranks resumes on M. Decisions that must agree on every rank are taken collectively: the Verlet rebuild
-(max), δt-limiting |u|max (max), the health check (the first problem in single-process
-order over all ranks), a stop criterion (evaluated on rank 0 over the gathered state and
-broadcast), wall-clock schedules (rank 0's clock, broadcast), an interrupt (any rank's),
-the leak check (the deepest particle over all ranks). Moving solids are placed on every
-rank's local walls (:mod:`.solids`); probes are sampled collectively, each as one process
-samples it, and written by rank 0 (:mod:`.probes`).
+(:meth:`~sphsim.io.ResultWriter.join_frame`, virtual datasets), which the reader returns in
+the particles' order as one process wrote it — on one rank, rank 0 writes the frame itself.
+At each checkpoint rank 0 gathers the owned particles of all ranks into the single-process
+layout (rows in single-process order, ``extra['id']`` once reordered) and writes it as one
+process does, so a checkpoint of N ranks resumes on M. Decisions that must agree on every
+rank are taken collectively: the Verlet rebuild (max), δt-limiting |u|max (max), the health
+check (the first problem in single-process order over all ranks), a stop criterion
+(evaluated on rank 0 over the gathered state and broadcast), wall-clock schedules (rank 0's
+clock, broadcast), an interrupt (any rank's), the leak check (the deepest particle over all
+ranks). Moving solids are placed on every rank's local walls (:mod:`.solids`); probes are
+sampled collectively, each as one process samples it, and written by rank 0
+(:mod:`.probes`).
 
 A Python exception on one rank that the others cannot see (anything but the configuration
 and output errors, which every rank raises alike) aborts the whole job with MPI_Abort after
