@@ -291,6 +291,7 @@ class ResultWriter:
         When this returns, the frame is listed in ``result.h5`` and, unless
         ``durable=False``, on disk.
         """
+        self._check_writable()
         if state.dim != self.dim:
             raise OutputError(f"frame has dim {state.dim}, result has dim {self.dim}")
         time, step = self._next_frame(state.time, state.step)
