@@ -1,6 +1,8 @@
-"""Two threads against one, measured in alternation inside one process.
+"""Two threads against one — or the pair-once sweep against the gather — measured in
+alternation inside one process.
 
     python benchmarks/bench_threads.py [--quick] [--pairs 15] [--block-seconds 0.25] [--cases ...]
+    python benchmarks/bench_threads.py --sweeps --threads 1 [...]
 
 Issue 6 asks for 2 threads ≥ 1.6× one "when the machine gives two cores". On a host whose
 speed moves by 10–40 % from one second to the next, and which lends its second core away
@@ -12,6 +14,10 @@ seconds per step, the slow drift of the host cancelling within the pair. Printed
 workload: the median ratio with its quartiles and range, and each count's median M
 particle-steps per second. A pair in which the second core was busy shows as a low ratio;
 the median says what two cores give when both are there.
+
+``--sweeps``: the same alternation between the two traversals of
+:attr:`sphsim.model.WCSPH.sweep` at one thread count (``--threads``): each pair's ratio is
+gather seconds per step over pair-once seconds (the pair-once list's builds included).
 
 Workloads (``benchmarks/workloads.py``): taylor_green 2D at 10^4 and 10^5 particles, the
 cavity (default configuration) at nx = 50 and 100, the 3D periodic box at 10^5. Each is
@@ -55,21 +61,34 @@ def _block(integ, st, dt, steps: int) -> float:
     return (time.perf_counter() - t0) / steps
 
 
-def measure(kind: str, n: int, pairs: int, block_seconds: float) -> dict:
+def _threads(model, t):
+    set_threads(t)
+
+
+def _sweep_setter(threads: int):
+    def use(model, which):
+        set_threads(threads)
+        model.sweep = ("gather", "pair_once")[which - 1]
+    return use
+
+
+def measure(kind: str, n: int, pairs: int, block_seconds: float, use=_threads) -> dict:
+    """Alternated blocks of the two settings ``use(model, 1)`` and ``use(model, 2)``
+    (default: one thread and two); the ratios are setting 1's seconds over setting 2's."""
     st, model, dt, shift = build(kind, n)
     integ = StormerVerlet(model, shift)
     integ.initialize(st)
     for t in (1, 2):            # warm-up: compiles every variant, builds the lists
-        set_threads(t)
+        use(model, t)
         _block(integ, st, dt, 3)
-    set_threads(1)
+    use(model, 1)
     per = _block(integ, st, dt, 5)
     steps = max(5, int(block_seconds / per))
     ratios, rate = [], {1: [], 2: []}
     for k in range(pairs):
         secs = {}
         for t in ((1, 2) if k % 2 == 0 else (2, 1)):
-            set_threads(t)
+            use(model, t)
             secs[t] = _block(integ, st, dt, steps)
             rate[t].append(st.n / secs[t])
         ratios.append(secs[1] / secs[2])
@@ -90,12 +109,17 @@ def main(argv=None) -> int:
                     help=f"comma-separated kind:n ({DEFAULT})")
     ap.add_argument("--quick", action="store_true",
                     help="a smoke run: 3 pairs of 0.05 s blocks, Taylor–Green 10^4, cavity 50")
+    ap.add_argument("--sweeps", action="store_true",
+                    help="pair-once sweep against the gather, at --threads threads")
+    ap.add_argument("--threads", type=int, default=1, help="with --sweeps (1)")
     a = ap.parse_args(argv)
     if a.quick:
         a.pairs, a.block_seconds, a.cases = 3, 0.05, "taylor_green:10000,cavity:50"
     if a.pairs < 1 or not a.block_seconds > 0:
         ap.error("--pairs must be ≥ 1 and --block-seconds > 0")
-    if max_threads() < 2:
+    if a.sweeps and not 1 <= a.threads <= max_threads():
+        ap.error(f"--threads must lie in 1…{max_threads()}")
+    if max_threads() < 2 and not a.sweeps:
         print("bench_threads: Numba sees one core here (NUMBA_NUM_THREADS); nothing to "
               "compare", file=sys.stderr)
         return 1
@@ -103,22 +127,27 @@ def main(argv=None) -> int:
         plan = [(c.split(":")[0], int(c.split(":")[1])) for c in a.cases.split(",") if c]
     except (IndexError, ValueError):
         ap.error(f"--cases: expected kind:n,…, got {a.cases!r}")
-    print(f"two threads against one, {a.pairs} alternated pairs of blocks of about "
+    what = (f"gather against pair-once on {a.threads} thread(s)" if a.sweeps
+            else "two threads against one")
+    use = _sweep_setter(a.threads) if a.sweeps else _threads
+    lab = ("gather", "pair-once", "gather/pair-once") if a.sweeps else ("1 thr", "2 thr",
+                                                                          "2 thr / 1 thr")
+    print(f"{what}, {a.pairs} alternated pairs of blocks of about "
           f"{a.block_seconds:g} s; Numba threading layer: ", end="", flush=True)
     rows = []
     steal0, wall0 = _steal_seconds(), time.perf_counter()
     for kind, n in plan:
         try:
-            r = measure(kind, n, a.pairs, a.block_seconds)
+            r = measure(kind, n, a.pairs, a.block_seconds, use)
         except ValueError as e:
             print(f"\nbench_threads: {e}", file=sys.stderr)
             return 2
         if not rows:
             print(numba.threading_layer(), flush=True)
         rows.append(r)
-        print(f"  {kind:<13}{r['n']:>9,}  2 thr / 1 thr: median {r['median']:.2f}×", flush=True)
-    head = (f"{'case':<14}{'particles':>10}{'steps/block':>12}{'median 2/1':>11}"
-            f"{'quartiles':>13}{'range':>13}{'1 thr M':>9}{'2 thr M':>9}")
+        print(f"  {kind:<13}{r['n']:>9,}  {lab[2]}: median {r['median']:.2f}×", flush=True)
+    head = (f"{'case':<14}{'particles':>10}{'steps/block':>12}{'median':>11}"
+            f"{'quartiles':>13}{'range':>13}{lab[0] + ' M':>13}{lab[1] + ' M':>13}")
     print()
     print(head)
     print("-" * len(head))
@@ -126,7 +155,7 @@ def main(argv=None) -> int:
         quart = f"{r['q1']:.2f}–{r['q3']:.2f}"
         span = f"{r['lo']:.2f}–{r['hi']:.2f}"
         print(f"{r['kind']:<14}{r['n']:>10,}{r['steps']:>12}{r['median']:>10.2f}×"
-              f"{quart:>13}{span:>13}{r['m1']:>9.3f}{r['m2']:>9.3f}")
+              f"{quart:>13}{span:>13}{r['m1']:>13.3f}{r['m2']:>13.3f}")
     print("M = median million particle-steps per second over the blocks of that count")
     steal1 = _steal_seconds()
     if steal0 is not None and steal1 is not None:

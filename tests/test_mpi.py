@@ -67,7 +67,9 @@ def _same_run(a, b):
 
 
 def _one(case, out, **kw):
-    return run_case(case, out, progress=False, threads=1, checkpoint_seconds=None, **kw)
+    # the gather sweep, as every rank's (the pair-once blocks would follow the decomposition)
+    return run_case(case, out, progress=False, threads=1, checkpoint_seconds=None,
+                    sweep="gather", **kw)
 
 
 @needs_mpi
@@ -80,7 +82,7 @@ def test_cavity_two_ranks_equal_one_and_resume_on_one(tmp_path):
     assert r.returncode == 0, r.stderr
     ck = _same_run(tmp_path / "one", tmp_path / "two")
     resume_case(tmp_path / "two", steps=60, progress=False, threads=1,
-                checkpoint_seconds=None)
+                checkpoint_seconds=None, sweep="gather")
     _one("cavity", tmp_path / "long", overrides={"nx": 16}, steps=60)
     cr, _, _ = read_checkpoint(tmp_path / "two")
     cl, _, _ = read_checkpoint(tmp_path / "long")

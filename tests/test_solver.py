@@ -104,12 +104,15 @@ def test_integrator_is_second_order():
     assert 3.3 < r1 < 4.7 and 3.3 < r2 < 4.7, (errs, r1, r2)
 
 
+@pytest.mark.parametrize("sweep", ["gather", "pair_once"])
 @pytest.mark.parametrize("uniform", [False, True])
 @pytest.mark.parametrize("k", [1.0, 0.5, 2.0])
-def test_fused_sweep_equals_operator_library(k, uniform):
-    from sphsim import forces
-    forces._VARIANTS.clear()   # (reloaded from Numba's cache) to see which variants run
+def test_fused_sweep_equals_operator_library(k, uniform, sweep):
+    from sphsim import forces, paironce
+    variants = (forces if sweep == "gather" else paironce)._VARIANTS
+    variants.clear()   # (reloaded from Numba's cache) to see which variants run
     st, model, _ = _blob(box=[1.0, 1.0], seed=11, uniform_mass=uniform)
+    model.sweep = sweep
     model.nu = 0.0
     model.k = k
     model.update_neighbors(st)
@@ -121,8 +124,7 @@ def test_fused_sweep_equals_operator_library(k, uniform):
     ref2 = -st.rho * op.D_k_tilde(st.x, st.m, st.rho, st.u, model.h, box=[1, 1], k=k)
     assert np.abs(drho - ref2).max() <= 1e-12 * np.abs(ref2).max() * 100
     # the variants that ran are the one-mass ones exactly when the masses are all equal
-    assert forces._VARIANTS and all(key[0].uniform_mass == uniform
-                                    for key in forces._VARIANTS)
+    assert variants and all(key[0].uniform_mass == uniform for key in variants)
 
 
 def _run_case(case, **over):

@@ -1,12 +1,19 @@
 """Digests of a short run of every case: the check that a refactor changes no bit.
 
-    python tools/digests.py [--steps 300] [--threads 1] [--only a,b] > digests.txt
+    python tools/digests.py [--steps 300] [--threads 1] [--only a,b] [--sweep S] > digests.txt
     diff digests_before.txt digests_after.txt
+    python tools/digests.py --compare-sweeps     # gather against pair-once, per case
 
 Each case runs ``--steps`` steps at a small resolution (its ``SMALL`` size below) through
 :func:`sphsim.runner.run_case`, one thread by default; the digest is the SHA-256 of the final
 fluid and wall arrays (x, u, rho, p) in the particles' original order. The digest depends
 on the machine's vector width (:mod:`sphsim.compilation`): compare runs on one machine.
+
+``--sweep`` picks the sweeps' pair traversal (``sphsim run --sweep``; default ``auto``).
+``--compare-sweeps`` runs every case with the gather sweep on one thread and the pair-once
+sweep on one and on two threads instead, and prints the three digests (the pair-once ones
+equal) and the largest difference between the two sweeps' final arrays, relative to each
+array's largest entry (positions: to the largest coordinate); the two differ at round-off.
 """
 from __future__ import annotations
 
@@ -23,18 +30,39 @@ SMALL = {"cavity": 20, "poiseuille": 10, "couette": 10, "hydrostatic": 12,
          "cavity3d": 8, "taylor_green3d": 8, "elliptical_drop": 10, "standing_wave": 10}
 
 
-def digest(case: str, steps: int, threads: int, nx: int | None = None) -> str:
+def final_state(case: str, steps: int, threads: int, nx: int | None = None,
+                sweep: str = "auto") -> list:
+    """The arrays (x, u, rho, p) after ``steps`` steps, in the particles' original order."""
     from sphsim.runner import run_case
     with tempfile.TemporaryDirectory() as d:
         over = {} if nx is None else {"nx": nx}
         sim = run_case(case, d, overrides=over, steps=steps, progress=False,
-                       threads=threads, checkpoint_seconds=None)
+                       threads=threads, checkpoint_seconds=None, sweep=sweep)
         st = sim.state
         order = np.argsort(st.extra["id"]) if "id" in st.extra else np.arange(st.n)
-        h = hashlib.sha256()
-        for a in (st.x, st.u, st.rho, st.p):
-            h.update(np.ascontiguousarray(a[order]).tobytes())
-        return h.hexdigest()[:16]
+        return [np.ascontiguousarray(a[order]) for a in (st.x, st.u, st.rho, st.p)]
+
+
+def digest(case: str, steps: int, threads: int, nx: int | None = None,
+           sweep: str = "auto") -> str:
+    return _digest(final_state(case, steps, threads, nx, sweep))
+
+
+def _digest(arrays) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(a.tobytes())
+    return h.hexdigest()[:16]
+
+
+def sweep_differences(case: str, steps: int, nx: int | None = None) -> dict:
+    """The gather run on one thread, the pair-once run on one and on two: their digests,
+    and max |pair-once − gather| / max |gather| of x, u, rho, p after ``steps`` steps."""
+    ref = final_state(case, steps, 1, nx, "gather")
+    one = final_state(case, steps, 1, nx, "pair_once")
+    two = final_state(case, steps, 2, nx, "pair_once")
+    return {"gather": _digest(ref), "pair_once_1": _digest(one), "pair_once_2": _digest(two),
+            "diff": [float(np.abs(b - a).max() / np.abs(a).max()) for a, b in zip(ref, one)]}
 
 
 def main(argv=None) -> int:
@@ -42,11 +70,23 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--only", default="")
+    p.add_argument("--sweep", default="auto", choices=("auto", "gather", "pair_once"))
+    p.add_argument("--compare-sweeps", action="store_true")
     a = p.parse_args(argv)
     from sphsim import cases
     names = a.only.split(",") if a.only else cases.names()
+    if a.compare_sweeps:
+        print(f"{'case':<16}{'gather, 1 thread':>18}{'pair-once, 1':>18}{'pair-once, 2':>18}"
+              f"{'x':>9}{'u':>9}{'rho':>9}{'p':>9}  (digests; pair-once − gather relative "
+              f"after {a.steps} steps)")
     for name in names:
-        print(f"{name} {digest(name, a.steps, a.threads, SMALL.get(name))}", flush=True)
+        if a.compare_sweeps:
+            r = sweep_differences(name, a.steps, SMALL.get(name))
+            print(f"{name:<16}{r['gather']:>18}{r['pair_once_1']:>18}{r['pair_once_2']:>18}"
+                  + "".join(f"{v:>9.1e}" for v in r["diff"]), flush=True)
+        else:
+            print(f"{name} {digest(name, a.steps, a.threads, SMALL.get(name), a.sweep)}",
+                  flush=True)
     return 0
 
 

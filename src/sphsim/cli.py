@@ -105,7 +105,7 @@ def _run_control(args) -> dict:
     return {"checkpoint_every": args.checkpoint_every,
             "checkpoint_seconds": args.checkpoint_seconds, "on_blowup": args.on_blowup,
             "max_density_deviation": args.max_density_deviation, "threads": threads,
-            "device": args.device, "precision": args.precision}
+            "device": args.device, "precision": args.precision, "sweep": args.sweep}
 
 
 def _exit_code(sim) -> int:
@@ -250,6 +250,10 @@ def _add_run_control(p):
     # a CUDA device (sphsim.gpu, the optional extra sphsim[gpu]); float32: device storage
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu",
                    help="step on the CPU (default) or a CUDA GPU (the gpu extra; docs/gpu.md)")
+    p.add_argument("--sweep", choices=("auto", "pair_once", "gather"), default="auto",
+                   help="pair traversal of the sweeps: pair_once (each pair once, the "
+                        "default on one process) or gather (each particle over all its "
+                        "neighbours, as under mpiexec); equal at round-off")
     p.add_argument("--precision", choices=("float64", "float32"), default="float64",
                    help="with --device cuda: float32 storage of the gathered arrays, "
                         "float64 sums (default float64)")

@@ -369,14 +369,16 @@ def _make_sweep(spec: SweepSpec, BREAKS, FRCOEFS):
     return sweep_variant
 
 
-def sweep(particles: SweepParticles, pairs: Pairs, params: PairParams, *, kernel,
+def sweep(particles: SweepParticles, pairs, params: PairParams, *, kernel,
           walls_in_pressure: bool, morris: bool = False,
           mirror: MirrorGeometry | None = None, u_shift: np.ndarray | None = None,
           acc: np.ndarray | None = None, drho: np.ndarray | None = None,
           grad_c: np.ndarray | None = None) -> None:
     """The fused gather over the neighbours of every fluid particle a < n_fluid: a ``prange``
     over fluid particles, no atomics, written once. What is given selects a compiled variant
-    (:class:`SweepSpec`) in which absent terms cost nothing.
+    (:class:`SweepSpec`) in which absent terms cost nothing. ``pairs`` a
+    :class:`~sphsim.paironce.PairOnceList` instead of :class:`Pairs`: the same sums with each
+    fluid–fluid pair evaluated once (:mod:`sphsim.paironce`), equal at round-off.
 
     Outputs, each computed only if given:
 
@@ -416,9 +418,13 @@ def sweep(particles: SweepParticles, pairs: Pairs, params: PairParams, *, kernel
                    drho=np.empty(0) if drho is None else drho,
                    grad_c=none2 if grad_c is None else grad_c)
     p = params
-    compiled_sweep(spec, kernel)(
-        *particles, *pairs, p.L, p.h, p.nu, p.visc_scale, p.k, p.D, p.r0, *mirror,
-        p.delta_dc, p.delta_g, none2 if u_shift is None else u_shift, *out)
+    if len(pairs) == 4:   # a PairOnceList (sphsim.paironce): each pair evaluated once
+        from .paironce import compiled_pair_once
+        f = compiled_pair_once(spec, kernel)
+    else:
+        f = compiled_sweep(spec, kernel)
+    f(*particles, *pairs, p.L, p.h, p.nu, p.visc_scale, p.k, p.D, p.r0, *mirror,
+      p.delta_dc, p.delta_g, none2 if u_shift is None else u_shift, *out)
 
 
 # A Numba kernel of 19 arguments: arrays and scalars only (the particles, the list, the

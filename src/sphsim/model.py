@@ -27,11 +27,14 @@ from .eos import Tait, tait_pressure
 from .forces import (MirrorGeometry, PairParams, Pairs, SweepParticles, particle_factors,
                      sweep, viscous_lattice_factor)
 from .neighbors import NeighborList, find_neighbors, min_image, periodic_lengths
+from .paironce import BLOCK, pair_once_list
 from .state import ParticleState
 from .threads import streaming_parallel
 from .walls import WallModel, get_model
 
-__all__ = ["WCSPH"]
+__all__ = ["WCSPH", "SWEEPS"]
+
+SWEEPS = ("pair_once", "gather")   # the pair traversals of WCSPH.sweep
 
 
 def _make_max_displacement2(par, dim):
@@ -120,6 +123,11 @@ class WCSPH:
         al. 2019), for free-surface flow under gravity. Over fluid neighbours only.
     delta : the δ of δ-SPH (0.1, the value of Molteni & Colagrossi and of most codes).
     skin : Verlet skin as a fraction of the support radius.
+    sweep : how the sweeps traverse the pairs, the same terms either way (equal at
+        round-off): ``"pair_once"`` — each fluid–fluid pair evaluated once and added to both
+        particles, in fixed blocks of the particle order (:mod:`sphsim.paironce`; faster);
+        ``"gather"`` — each fluid particle gathers over all its neighbours
+        (:func:`sphsim.forces.sweep` over the CSR list; the MPI path's traversal).
     """
 
     dim: int
@@ -141,6 +149,7 @@ class WCSPH:
     density_diffusion: str = "none"
     delta: float = 0.1
     skin: float = 0.1
+    sweep: str = "pair_once"
     neighbors: NeighborList | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self):
@@ -164,6 +173,8 @@ class WCSPH:
         if self.density_diffusion not in ("none", "molteni", "fourtakas"):
             raise ValueError(f"unknown density_diffusion {self.density_diffusion!r}; known: "
                              "none, molteni, fourtakas")
+        if self.sweep not in SWEEPS:
+            raise ValueError(f"unknown sweep {self.sweep!r}; known: {', '.join(SWEEPS)}")
         if not self.delta >= 0.0:
             raise ValueError(f"delta must be >= 0, got {self.delta}")
         on = self.density_diffusion != "none"
@@ -193,6 +204,7 @@ class WCSPH:
         self.n_builds = 0
         self.moving_walls = False   # set by the integrator when a solid changes position
         self._p_rho_k1 = self._u_visc = self._u_adv = None
+        self._pair_once = self._pair_once_of = None
 
     # -- neighbours -----------------------------------------------------------------------
     def update_neighbors(self, state: ParticleState, force: bool = False) -> bool:
@@ -257,11 +269,23 @@ class WCSPH:
             L=self.box, h=float(self.h), nu=float(self.nu), visc_scale=float(self.visc_scale),
             k=float(self.k), D=float(self.lj_D), r0=float(self.lj_r0),
             delta_dc=float(self._delta_dc), delta_g=self._delta_g)
-        nl = self.neighbors
-        sweep(particles, Pairs(offsets=nl.offsets, indices=nl.indices), params,
+        sweep(particles, self._pairs(state), params,
               kernel=self.kernel, walls_in_pressure=self.wall.walls_in_pressure,
               morris=self.viscous == "morris", mirror=self._mirror_geometry(state),
               u_shift=u_shift, acc=acc, drho=drho, grad_c=grad_c)
+
+    def _pairs(self, state):
+        """The current neighbour list in the form :attr:`sweep` traverses: the CSR list, or
+        its :class:`~sphsim.paironce.PairOnceList`, made once per list build."""
+        nl = self.neighbors
+        if self.sweep == "gather":
+            return Pairs(offsets=nl.offsets, indices=nl.indices)
+        key = (id(nl), self.n_builds, state.n_fluid)
+        if self._pair_once_of != key:
+            self._pair_once = pair_once_list(nl.offsets, nl.indices, state.n_fluid,
+                                             BLOCK[self.dim], reuse=self._pair_once)
+            self._pair_once_of = key
+        return self._pair_once
 
     def _mirror_geometry(self, state) -> MirrorGeometry | None:
         """Where the wall particles lie, for a mirror wall model (None for the others).

@@ -30,8 +30,9 @@ class RunControl:
     wall time, on ``stream``), checkpoints (every ``checkpoint_every`` steps and/or
     ``checkpoint_seconds`` of wall time, and always at the end), the health check (every
     ``check_every`` steps; ``on_blowup`` "stop" or "warn"; the density deviation allowed),
-    the thread count ("auto", or an int) and the device ("cpu" or "cuda", with its
-    ``precision``)."""
+    the thread count ("auto", or an int), the device ("cpu" or "cuda", with its
+    ``precision``) and the sweep's pair traversal (:attr:`sphsim.model.WCSPH.sweep`;
+    "auto": the model's own on one process, the gather under MPI)."""
 
     progress: bool = True
     progress_seconds: float = 5.0
@@ -44,6 +45,7 @@ class RunControl:
     threads: Any = "auto"
     device: str = "cpu"
     precision: str = "float64"
+    sweep: str = "auto"
 
 
 MAX_STEPS = 1e9   # years of stepping on this machine: a run asking for more is a mistake
@@ -123,6 +125,7 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
     ctl = RunControl(**control)
     mod, cfg = configure(case, config_file=config_file, overrides=overrides)
     _check_device(ctl.device, ctl.precision)
+    _check_sweep(ctl.sweep)
     if t_end is not None:
         cfg = mod.with_end_time(cfg, _end_time(t_end))
     if steps is not None and steps < 0:
@@ -179,6 +182,7 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     stream = ctl.stream
     out = Path(out_dir)
     _check_device(ctl.device, ctl.precision)
+    _check_sweep(ctl.sweep)
     state, meta, _ = read_checkpoint(out)
     try:
         spec = str(meta["case"])
@@ -225,6 +229,12 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     return _drive(mod, cfg, setup, writer, meta, out, steps, ctl, fresh=False)
 
 
+def _check_sweep(sweep):
+    from .model import SWEEPS
+    if sweep != "auto" and sweep not in SWEEPS:
+        raise ConfigError(f"--sweep must be auto, {', '.join(SWEEPS)}; got {sweep!r}")
+
+
 def _check_device(device, precision):
     if device != "cpu" or precision != "float64":   # (sphsim.gpu: an optional extra)
         from .gpu.drive import check_device
@@ -243,6 +253,8 @@ def _drive(mod, cfg, setup, writer, meta, out, steps, ctl: RunControl, *, fresh:
         from .gpu.drive import device_simulation
         sim, checker = device_simulation(setup, steps, ctl.precision)
     else:
+        if ctl.sweep != "auto":
+            setup.model.sweep = ctl.sweep
         sim, checker = setup.simulation(steps=steps, threads=ctl.threads), HealthCheck
     health = checker(rho0=setup.model.eos.rho0, domain=setup.domain, action=ctl.on_blowup,
                      stream=stream, max_density_deviation=ctl.max_density_deviation)

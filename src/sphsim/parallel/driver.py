@@ -179,6 +179,10 @@ _DRIVE_OPTIONS = {f.name: f.default for f in fields(_runner.RunControl)}
 def _one_device(o: dict) -> None:
     if o.get("device", "cpu") != "cpu":
         raise ConfigError("--device cuda runs in one process (not under mpiexec) for now")
+    # (each rank gathers each of its rows' sums in the one-process order: sphsim.parallel.nlist)
+    if o.get("sweep", "auto") not in ("auto", "gather"):
+        raise ConfigError("--sweep pair_once runs in one process; under mpiexec the sweeps "
+                          "gather (--sweep gather, or auto)")
 
 
 def _options(given: dict, allowed: dict) -> dict:

@@ -11,7 +11,8 @@ parameters untouched) with three methods replaced:
   Tait law over the local fluid, the wall model over the owned walls, then their ρ, p and
   viscous velocity sent to the halo walls;
 - ``_sweep`` — halo refreshed (x, u, ρ, p and the velocity arrays the sweep is given), then
-  :func:`sphsim.forces.sweep` itself over the local state.
+  :func:`sphsim.forces.sweep` itself over the local state, as a gather (``sweep =
+  "gather"``: the pair-once blocks would depend on the decomposition).
 
 :class:`DistributedVerlet` takes the Störmer–Verlet step of
 :class:`~sphsim.integrators.StormerVerlet` with the same element-wise kernels over the owned
@@ -105,6 +106,7 @@ def distribute(model: WCSPH, dom) -> DistributedWCSPH:
     """The case's model as a :class:`DistributedWCSPH` over ``dom`` (in place)."""
     model.__class__ = DistributedWCSPH
     model.dom = dom
+    model.sweep = "gather"   # each rank sums its rows in the one-process gather's order
     model.neighbors = None
     model._moved = True
     model._fresh = False

@@ -1,0 +1,436 @@
+"""§5: the pair-once sweep — the terms of :func:`sphsim.forces.sweep`, with each fluid–fluid
+pair evaluated once and added to both particles, deterministically on any thread count.
+
+Blocks. The fluid rows (in cell order, :meth:`~sphsim.state.ParticleState.reorder_fluid`)
+are cut into fixed blocks of ``block`` consecutive rows, block k holding rows
+[k·block, (k+1)·block); the block size is a constant (:data:`BLOCK`, per dimension), so the
+blocks depend on the particle order alone, never on the thread count. One thread owns a
+block and writes only its rows:
+
+- a pair (a, b) with both particles in the block is evaluated once, from the row of the
+  lower index, and added to both;
+- a pair whose b lies outside the block (in another block, or a wall particle) is evaluated
+  from a's row for a only, as the gather sweep does; b's owner evaluates it again for b (a
+  wall particle receives nothing: walls are not accelerated).
+
+No two threads write the same memory (no atomics), and each particle's sums are added in an
+order fixed by the list: first what the rows before it in its block added to it, in row
+order, then its own row. So results are bit for bit the same on 1, 2 or N threads; they
+differ from the gather sweep's at round-off only (the same terms, summed in another order).
+
+:class:`PairOnceList` is the neighbour list in that form, made from the CSR list of
+:mod:`sphsim.neighbors` by :func:`pair_once_list` each time it is rebuilt: row a lists first
+its one-sided neighbours (outside its block), then its two-sided ones (in its block, b > a),
+each in the CSR list's order; b ≤ a inside the block (the self pair, and the pairs a row
+before has evaluated) is dropped.
+
+Symmetry of each term (x_ba = −x_ab, w'_ba = w'_ab; the coefficients as :mod:`sphsim.pairs`
+defines them):
+
+- pressure, G^k: the bracket p_a/ρ_a^(k+1) ρ_b^(k−1) + p_b/ρ_b^(k+1) ρ_a^(k−1) is symmetric,
+  so b's coefficient of x_ba is a's with m_a for m_b: b receives −(m_a/m_b) × a's force;
+- central dissipative force: u_ba·x_ba = u_ab·x_ab and ρ_a + ρ_b is symmetric: likewise;
+- Morris dissipative force: along u_ba = −u_ab, the same coefficient with m_a: likewise;
+- density rate, D~^k: u_ba·x_ba = u_ab·x_ab, so b adds m_a ρ_a^(k−1) (u_ab·x_ab) fr, the
+  same function with a's mass and factor (symmetric, not antisymmetric);
+- δ-SPH diffusion: V_a [(ρ_b − ρ_a) + g·x_ab] fr for b, the same function with (a, b)
+  swapped (antisymmetric in its pair weight V_a V_b (…));
+- G{1}: V_a fr x_ba, the same with V_a and −x_ab;
+- transport stress: b's u_a-part is transport_stress_pair(m_a, 1/ρ_a, δu_a·x_ba, fr) u_a,
+  and b's T_b gains m_a fr x_ba (its u_b-part is added after b's sums, as in the gather);
+- Lennard-Jones repulsion, walls in the pressure, mirror velocity: wall pairs only, which
+  are one-sided.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+
+from .forces import SweepSpec, _image
+from .kernels import eval_fr_select
+from .pairs import (density_diffusion_pair, density_pair, mirror_factor, pressure_pair,
+                    transport_stress_pair, viscous_morris_pair, viscous_pair, wall_pair)
+
+__all__ = ["BLOCK", "PairOnceList", "pair_once_list", "compiled_pair_once"]
+
+# Rows a block, per dimension: a constant, so that the blocks (and the bits) do not depend
+# on the thread count. Large enough that most of a particle's neighbours share its block
+# (a cell-ordered block of B rows is a slab of cells; the pairs that leave it are about
+# 0.4 × search radius / slab thickness of them), small enough that two threads share the
+# blocks of the cavity at nx = 100 (10^4 rows) and of a 3D box of 10^5 evenly enough
+# (see docs/performance.md).
+BLOCK = {2: 2048, 3: 8192}
+
+
+class PairOnceList(NamedTuple):
+    """The neighbour list of the pair-once sweep (see the module docstring): row a is
+    indices[offsets[a]:offsets[a + 1]], its one-sided neighbours before ``split[a]``, its
+    two-sided ones from there; fluid rows only."""
+
+    block: int             # rows a block
+    offsets: np.ndarray    # (n_fluid + 1,) int64
+    split: np.ndarray      # (n_fluid,) int64
+    indices: np.ndarray    # (entries,) int32
+
+
+@njit(cache=True, parallel=True)
+def _count_rows(offsets, indices, n_fluid, block, counts):
+    """counts[a]: the entries row a keeps (all but lo ≤ b ≤ a, lo its block's first row)."""
+    for k in prange((n_fluid + block - 1) // block):
+        lo = k * block
+        for a in range(lo, min(n_fluid, lo + block)):
+            c = 0
+            for j in range(offsets[a], offsets[a + 1]):
+                b = indices[j]
+                c += (b < lo) | (b > a)
+            counts[a] = c
+
+
+@njit(cache=True, parallel=True)
+def _fill_rows(offsets, indices, n_fluid, block, out_offsets, split, out):
+    """Row a of the pair-once list: one-sided entries, then two-sided ones, in list order."""
+    for k in prange((n_fluid + block - 1) // block):
+        lo = k * block
+        hi = min(n_fluid, lo + block)
+        for a in range(lo, hi):
+            o = out_offsets[a]
+            for j in range(offsets[a], offsets[a + 1]):
+                b = indices[j]
+                if b < lo or b >= hi:
+                    out[o] = b
+                    o += 1
+            split[a] = o
+            for j in range(offsets[a], offsets[a + 1]):
+                b = indices[j]
+                if a < b < hi:
+                    out[o] = b
+                    o += 1
+
+
+def pair_once_list(offsets: np.ndarray, indices: np.ndarray, n_fluid: int, block: int,
+                   reuse: PairOnceList | None = None) -> PairOnceList:
+    """The :class:`PairOnceList` of the CSR list (``offsets``, ``indices``) for blocks of
+    ``block`` rows. ``reuse``: a list no longer needed, whose arrays are overwritten where
+    they are large enough (as :func:`sphsim.neighbors.find_neighbors` does)."""
+    if block < 1:
+        raise ValueError(f"block must be ≥ 1, got {block}")
+    ok = reuse is not None and reuse.offsets.shape == (n_fluid + 1,)
+    out_offsets = reuse.offsets if ok else np.empty(n_fluid + 1, dtype=np.int64)
+    split = reuse.split if ok else np.empty(n_fluid, dtype=np.int64)
+    out_offsets[0] = 0
+    _count_rows(offsets, indices, n_fluid, block, out_offsets[1:])
+    np.cumsum(out_offsets[1:], out=out_offsets[1:])
+    n = int(out_offsets[-1])
+    buf = None
+    if reuse is not None:
+        buf = reuse.indices if reuse.indices.base is None else reuse.indices.base
+        if buf.dtype != indices.dtype or buf.shape[0] < n:
+            buf = None
+    if buf is None:   # 5 % more room, for the next lists to reuse
+        buf = np.empty(n + n // 20 + 16, dtype=indices.dtype)
+    out = buf[:n]
+    _fill_rows(offsets, indices, n_fluid, block, out_offsets, split, out)
+    return PairOnceList(block=int(block), offsets=out_offsets, split=split, indices=out)
+
+
+# Two kernels a variant, each a closure of flags and the kernel table only (as the gather
+# sweep's: Numba's cache keys a closure by its cell contents), with the switches of the
+# spec as compile-time constants; fastmath: reassociation only (forces._make_sweep says
+# why). First the one-sided entries of every row, a's partial sums written to its rows of
+# the outputs (and of T and the δ-SPH sum); then, block by block, the two-sided pairs,
+# added to both rows, and each row finished once its own entries are in.
+def _make_one_sided(spec: SweepSpec, BREAKS, FRCOEFS):
+    f = _flags(spec)
+    THREE, P0, P1, P2, WALLS = f["THREE"], f["P0"], f["P1"], f["P2"], f["WALLS"]
+    FORCE, DRHO, GRADC, VISC, MORRIS = f["FORCE"], f["DRHO"], f["GRADC"], f["VISC"], f["MORRIS"]
+    LJ, WIP, MIRROR, STRESS = f["LJ"], f["WIP"], f["MIRROR"], f["STRESS"]
+    KONE, DELTA, UNIFORM = f["KONE"], f["DELTA"], f["UNIFORM"]
+    DIM = spec.dim
+
+    # 29 arguments, flat arrays and scalars (the gather variant's, the split, the scratch)
+    @njit(cache=True, parallel=True, fastmath={"reassoc"})
+    def one_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, offsets,
+                  split, indices, L, h, nu, visc_scale, D, r0, wall_n, wall_d, d_min,
+                  delta_g, u_shift, acc, drho, grad_c, tm, dds):
+        hinv = 1.0 / h
+        frnorm = hinv ** (DIM + 2)
+        M0 = m[0] if UNIFORM else 0.0
+        L0, L1, L2 = L[0], L[1], L[2] if THREE else 0.0
+        for a in prange(n_fluid):   # the gather sweep's pair loop, over a's one-sided entries
+            xa0, xa1, xa2 = x[a, 0], x[a, 1], x[a, 2] if THREE else 0.0
+            ua0, ua1, ua2 = u[a, 0], u[a, 1], u[a, 2] if THREE else 0.0
+            va0, va1, va2 = u_visc[a, 0], u_visc[a, 1], u_visc[a, 2] if THREE else 0.0
+            p_rho_k1_a, rho_km1_a, rho_a = p_rho_k1[a], rho_km1[a], rho[a]
+            ax0 = ax1 = ax2 = gc0 = gc1 = gc2 = t0 = t1 = t2 = dr = dd = 0.0
+            for j in range(offsets[a], split[a]):
+                b = indices[j]
+                d0 = _image(xa0 - x[b, 0], L0, P0)
+                d1 = _image(xa1 - x[b, 1], L1, P1)
+                d2 = _image(xa2 - x[b, 2], L2, P2) if THREE else 0.0
+                r2 = d0 * d0 + d1 * d1
+                if THREE:
+                    r2 += d2 * d2
+                r2s = r2 if r2 > 0.0 else 1.0
+                fr = eval_fr_select(np.sqrt(r2) * hinv, BREAKS, FRCOEFS) * frnorm
+                wall = WALLS and b >= n_fluid
+                m_b = M0 if UNIFORM else m[b]
+                if DRHO:
+                    udotx = (ua0 - u[b, 0]) * d0 + (ua1 - u[b, 1]) * d1
+                    if THREE:
+                        udotx += (ua2 - u[b, 2]) * d2
+                    dr += density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
+                    if DELTA and not wall:
+                        gx = delta_g[0] * d0 + delta_g[1] * d1
+                        if THREE:
+                            gx += delta_g[2] * d2
+                        dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
+                if GRADC:
+                    vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
+                    gc0 += vf * d0
+                    gc1 += vf * d1
+                    if THREE:
+                        gc2 += vf * d2
+                if FORCE:
+                    coef = 0.0
+                    if WIP or not wall:
+                        coef += pressure_pair(p_rho_k1_a, 1.0 if KONE else rho_km1_a,
+                                              p_rho_k1[b], 1.0 if KONE else rho_km1[b], m_b,
+                                              fr)
+                    if VISC:
+                        if MIRROR and wall:
+                            dn = d0 * wall_n[b, 0] + d1 * wall_n[b, 1]
+                            if THREE:
+                                dn += d2 * wall_n[b, 2]
+                            beta = mirror_factor(dn - wall_d[b], wall_d[b], d_min)
+                            w0, w1 = beta * (va0 - u[b, 0]), beta * (va1 - u[b, 1])
+                            w2 = beta * (va2 - u[b, 2]) if THREE else 0.0
+                        else:
+                            w0, w1 = va0 - u_visc[b, 0], va1 - u_visc[b, 1]
+                            w2 = va2 - u_visc[b, 2] if THREE else 0.0
+                        if MORRIS:
+                            cm = visc_scale * viscous_morris_pair(nu, m_b, rho_a, rho[b], fr)
+                            ax0 += cm * w0
+                            ax1 += cm * w1
+                            if THREE:
+                                ax2 += cm * w2
+                        else:
+                            uvx = w0 * d0 + w1 * d1
+                            if THREE:
+                                uvx += w2 * d2
+                            coef += visc_scale * viscous_pair(nu, m_b, rho_a, rho[b], uvx,
+                                                              r2s, fr, DIM)
+                    if LJ and wall:
+                        coef += wall_pair(r2s, r0, D)
+                    ax0 += coef * d0
+                    ax1 += coef * d1
+                    if THREE:
+                        ax2 += coef * d2
+                    if STRESS:
+                        mf = m_b * fr
+                        t0 += mf * d0
+                        t1 += mf * d1
+                        s_b = u_shift[b, 0] * d0 + u_shift[b, 1] * d1
+                        if THREE:
+                            t2 += mf * d2
+                            s_b += u_shift[b, 2] * d2
+                        c_b = transport_stress_pair(m_b, inv_rho[b], s_b, fr)
+                        ax0 += c_b * u[b, 0]
+                        ax1 += c_b * u[b, 1]
+                        if THREE:
+                            ax2 += c_b * u[b, 2]
+            _store(acc, a, ax0, ax1, ax2, FORCE, THREE)
+            _store(grad_c, a, gc0, gc1, gc2, GRADC, THREE)
+            _store(tm, a, t0, t1, t2, STRESS, THREE)
+            if DRHO:
+                drho[a] = dr
+            if DELTA:
+                dds[a] = dd
+
+    return one_sided
+
+
+@njit(cache=True, inline="always")
+def _store(out, a, v0, v1, v2, on, three):
+    """out[a] = (v0, v1[, v2]) if ``on`` (a constant of the caller)."""
+    if on:
+        out[a, 0] = v0
+        out[a, 1] = v1
+        if three:
+            out[a, 2] = v2
+
+
+@njit(cache=True, inline="always")
+def _add3(out, b, v0, v1, v2, three):
+    """out[b] += (v0, v1[, v2])."""
+    out[b, 0] += v0
+    out[b, 1] += v1
+    if three:
+        out[b, 2] += v2
+
+
+def _make_two_sided(spec: SweepSpec, BREAKS, FRCOEFS):
+    f = _flags(spec)
+    THREE, P0, P1, P2 = f["THREE"], f["P0"], f["P1"], f["P2"]
+    FORCE, DRHO, GRADC, VISC, MORRIS = f["FORCE"], f["DRHO"], f["GRADC"], f["VISC"], f["MORRIS"]
+    STRESS, KONE, DELTA, UNIFORM = f["STRESS"], f["KONE"], f["DELTA"], f["UNIFORM"]
+    DIM = spec.dim
+
+    # 27 arguments, flat arrays and scalars (as the one-sided kernel's, and the block size)
+    @njit(cache=True, parallel=True, fastmath={"reassoc"})
+    def two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, block,
+                  offsets, split, indices, L, h, nu, visc_scale, k, delta_dc, delta_g,
+                  u_shift, acc, drho, grad_c, tm, dds):
+        hinv = 1.0 / h
+        frnorm = hinv ** (DIM + 2)
+        M0 = m[0] if UNIFORM else 0.0
+        mu = M0 if UNIFORM else 1.0   # the mass in the force coefficients (scaled after)
+        L0, L1, L2 = L[0], L[1], L[2] if THREE else 0.0
+        for blk in prange((n_fluid + block - 1) // block):
+            for a in range(blk * block, min(n_fluid, (blk + 1) * block)):
+                xa0, xa1, xa2 = x[a, 0], x[a, 1], x[a, 2] if THREE else 0.0
+                ua0, ua1, ua2 = u[a, 0], u[a, 1], u[a, 2] if THREE else 0.0
+                va0, va1, va2 = u_visc[a, 0], u_visc[a, 1], u_visc[a, 2] if THREE else 0.0
+                p_rho_k1_a, rho_km1_a, rho_a = p_rho_k1[a], rho_km1[a], rho[a]
+                m_a = M0 if UNIFORM else m[a]
+                V_a = M0 * inv_rho[a] if UNIFORM and STRESS else V[a]
+                sa0 = u_shift[a, 0] if STRESS else 0.0
+                sa1 = u_shift[a, 1] if STRESS else 0.0
+                sa2 = u_shift[a, 2] if STRESS and THREE else 0.0
+                ax0 = ax1 = ax2 = gc0 = gc1 = gc2 = t0 = t1 = t2 = dr = dd = 0.0
+                for j in range(split[a], offsets[a + 1]):
+                    b = indices[j]
+                    d0 = _image(xa0 - x[b, 0], L0, P0)
+                    d1 = _image(xa1 - x[b, 1], L1, P1)
+                    d2 = _image(xa2 - x[b, 2], L2, P2) if THREE else 0.0
+                    r2 = d0 * d0 + d1 * d1
+                    if THREE:
+                        r2 += d2 * d2
+                    r2s = r2 if r2 > 0.0 else 1.0
+                    fr = eval_fr_select(np.sqrt(r2) * hinv, BREAKS, FRCOEFS) * frnorm
+                    m_b = M0 if UNIFORM else m[b]
+                    if DRHO:
+                        udotx = (ua0 - u[b, 0]) * d0 + (ua1 - u[b, 1]) * d1
+                        if THREE:
+                            udotx += (ua2 - u[b, 2]) * d2
+                        c = density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
+                        dr += c
+                        drho[b] += c if UNIFORM and KONE else density_pair(
+                            m_a, 1.0 if KONE else rho_km1_a, udotx, fr)
+                        if DELTA:
+                            gx = delta_g[0] * d0 + delta_g[1] * d1
+                            if THREE:
+                                gx += delta_g[2] * d2
+                            dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
+                            dds[b] += density_diffusion_pair(rho[b], rho_a, V_a, -gx, fr)
+                    if GRADC:
+                        vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
+                        gc0, gc1, gc2 = gc0 + vf * d0, gc1 + vf * d1, gc2 + vf * d2
+                        _add3(grad_c, b, -V_a * fr * d0, -V_a * fr * d1, -V_a * fr * d2,
+                              THREE)
+                    if FORCE:
+                        coef = pressure_pair(p_rho_k1_a, 1.0 if KONE else rho_km1_a,
+                                             p_rho_k1[b], 1.0 if KONE else rho_km1[b], mu, fr)
+                        if VISC:
+                            w0, w1 = va0 - u_visc[b, 0], va1 - u_visc[b, 1]
+                            w2 = va2 - u_visc[b, 2] if THREE else 0.0
+                            if MORRIS:
+                                cm = visc_scale * viscous_morris_pair(nu, mu, rho_a, rho[b], fr)
+                                ca, cb = (cm, cm) if UNIFORM else (cm * m_b, cm * m_a)
+                                ax0, ax1, ax2 = ax0 + ca * w0, ax1 + ca * w1, ax2 + ca * w2
+                                _add3(acc, b, -cb * w0, -cb * w1, -cb * w2, THREE)
+                            else:
+                                uvx = w0 * d0 + w1 * d1 + (w2 * d2 if THREE else 0.0)
+                                coef += visc_scale * viscous_pair(nu, mu, rho_a, rho[b], uvx,
+                                                                  r2s, fr, DIM)
+                        ca, cb = (coef, coef) if UNIFORM else (coef * m_b, coef * m_a)
+                        ax0, ax1, ax2 = ax0 + ca * d0, ax1 + ca * d1, ax2 + ca * d2
+                        _add3(acc, b, -cb * d0, -cb * d1, -cb * d2, THREE)
+                        if STRESS:
+                            mf, nf = m_b * fr, m_a * fr
+                            t0, t1, t2 = t0 + mf * d0, t1 + mf * d1, t2 + mf * d2
+                            _add3(tm, b, -nf * d0, -nf * d1, -nf * d2, THREE)
+                            s_b = u_shift[b, 0] * d0 + u_shift[b, 1] * d1
+                            s_a = sa0 * d0 + sa1 * d1
+                            if THREE:
+                                s_b += u_shift[b, 2] * d2
+                                s_a += sa2 * d2
+                            c_b = transport_stress_pair(m_b, inv_rho[b], s_b, fr)
+                            c_a = transport_stress_pair(m_a, inv_rho[a], -s_a, fr)
+                            ax0, ax1 = ax0 + c_b * u[b, 0], ax1 + c_b * u[b, 1]
+                            ax2 += c_b * u[b, 2] if THREE else 0.0
+                            _add3(acc, b, c_a * ua0, c_a * ua1, c_a * ua2, THREE)
+                # row a is complete (no later row adds to it): its sums, finished
+                if FORCE:
+                    ax0, ax1 = acc[a, 0] + ax0, acc[a, 1] + ax1
+                    ax2 = acc[a, 2] + ax2 if THREE else 0.0
+                    if STRESS:   # the a-part of the stress: u_a (δu_a·T_a) / ρ_a
+                        c_a = sa0 * (tm[a, 0] + t0) + sa1 * (tm[a, 1] + t1)
+                        if THREE:
+                            c_a += sa2 * (tm[a, 2] + t2)
+                        c_a *= inv_rho[a]
+                        ax0, ax1, ax2 = ax0 + c_a * ua0, ax1 + c_a * ua1, ax2 + c_a * ua2
+                    _store(acc, a, ax0, ax1, ax2, True, THREE)
+                if GRADC:
+                    _store(grad_c, a, grad_c[a, 0] + gc0, grad_c[a, 1] + gc1,
+                           grad_c[a, 2] + gc2 if THREE else 0.0, True, THREE)
+                if DRHO:
+                    dr = drho[a] + dr
+                    dd = dds[a] + dd if DELTA else 0.0
+                    drho[a] = (dr if KONE else dr * rho_a ** (1.0 - k)) + delta_dc * dd
+
+    return two_sided
+
+
+_VARIANTS: dict = {}
+
+
+def compiled_pair_once(spec: SweepSpec, kernel):
+    """The compiled pair-once variant for ``spec`` and ``kernel``: a function of the gather
+    variant's arguments (:func:`sphsim.forces.compiled_sweep`) with a
+    :class:`PairOnceList`'s fields (block, offsets, split, indices) for the CSR list's.
+    Made once per process; Numba's cache keeps its two kernels on disk, keyed by their
+    constants (the block size is an argument, not one of them)."""
+    key = (spec, kernel.breaks.tobytes(), kernel.frcoefs.tobytes())
+    f = _VARIANTS.get(key)
+    if f is None:
+        breaks, frcoefs = np.array(kernel.breaks), np.array(kernel.frcoefs)
+        f = _VARIANTS[key] = _pair_once_sweep(_make_one_sided(spec, breaks, frcoefs),
+                                              _make_two_sided(spec, breaks, frcoefs), spec)
+    return f
+
+
+def _pair_once_sweep(one_sided, two_sided, spec):
+    d = spec.dim
+    stress = spec.stress and spec.force
+    delta = spec.delta and spec.drho
+
+    # 30 arguments: those of the gather variant (forces._make_sweep), the block and split
+    def run(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, block, offsets,
+            split, indices, L, h, nu, visc_scale, k, D, r0, wall_n, wall_d, d_min, delta_dc,
+            delta_g, u_shift, acc, drho, grad_c):
+        # the stress sum T_a and the δ-SPH sum, kept apart until a's row is complete
+        tm = np.empty((n_fluid if stress else 0, d))
+        dds = np.empty(n_fluid if delta else 0)
+        one_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, offsets,
+                  split, indices, L, h, nu, visc_scale, D, r0, wall_n, wall_d, d_min,
+                  delta_g, u_shift, acc, drho, grad_c, tm, dds)
+        two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, block,
+                  offsets, split, indices, L, h, nu, visc_scale, k, delta_dc, delta_g,
+                  u_shift, acc, drho, grad_c, tm, dds)
+
+    return run
+
+
+def _flags(spec: SweepSpec):
+    """The compile-time switches of a variant, as the gather sweep derives them."""
+    three = spec.dim == 3
+    return dict(
+        THREE=three, P0=bool(spec.periodic[0]), P1=bool(spec.periodic[1]),
+        P2=bool(spec.periodic[2]) if three else False, WALLS=spec.walls, FORCE=spec.force,
+        DRHO=spec.drho, GRADC=spec.grad_c, VISC=spec.viscous and spec.force,
+        MORRIS=spec.morris, LJ=spec.lj and spec.walls and spec.force,
+        WIP=spec.walls_in_pressure, MIRROR=spec.mirror and spec.walls,
+        STRESS=spec.stress and spec.force, KONE=spec.k_one, DELTA=spec.delta and spec.drho,
+        UNIFORM=spec.uniform_mass)
