@@ -4,9 +4,12 @@ model, the rest of the integration (drifts, kick, shifting, pressure), and outpu
 The cavity in its default (most accurate) configuration, stepped through the same
 :class:`~sphsim.simulation.Simulation` as ``sphsim run`` with a result writer on the case's
 output interval. Each part is timed by wrapping the function that does it; "integration" is
-the step's time minus the parts inside it. One thread by default (``--threads``).
+the step's time minus the parts inside it. One thread by default (``--threads``); the
+model's sweep by default (``--sweep gather`` or ``pair_once``: :attr:`WCSPH.sweep`), with
+the pair-once list's builds shown apart (they happen inside the sweeps' time).
 
     python benchmarks/bench_profile.py [--quick] [--nx 100] [--steps 2000] [--threads 1]
+                                       [--sweep pair_once]
 """
 from __future__ import annotations
 
@@ -40,12 +43,13 @@ def main(argv=None):
     ap.add_argument("--nx", type=int, default=100)
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--sweep", choices=("gather", "pair_once"), default=None)
     a = ap.parse_args(argv)
     if a.quick:
         a.nx, a.steps = 40, 1500
     import numba
     numba.set_num_threads(a.threads)
-    from sphsim import walls
+    from sphsim import model as model_mod, walls
     from sphsim.integrators import StormerVerlet
     from sphsim.io import ResultWriter
     from sphsim.runner import configure
@@ -54,6 +58,8 @@ def main(argv=None):
 
     mod, cfg = configure("cavity", overrides={"nx": a.nx})
     s = mod.build(cfg)
+    if a.sweep:
+        s.model.sweep = a.sweep
     integ = StormerVerlet(s.model, Shifting(A=cfg["shifting"]) if cfg["shifting"] else None)
     integ.initialize(s.state)
     integ.step(s.state, s.dt)          # compile everything before timing
@@ -63,6 +69,7 @@ def main(argv=None):
     tm.wrap(s.model, "_sweep",
             lambda a, k: "force sweep" if k.get("acc") is not None else "density sweep")
     tm.wrap(walls.AdamiWalls, "update", "wall model")
+    tm.wrap(model_mod, "pair_once_list", "pair-once list builds (inside the sweeps)")
     with tempfile.TemporaryDirectory() as tmp:
         writer = ResultWriter(Path(tmp) / "out", case="cavity", dim=2, dx=s.model.dx,
                               h=s.model.h, config=cfg, overwrite=True)
@@ -77,7 +84,7 @@ def main(argv=None):
         sim.run()
         total = time.perf_counter() - t0
         writer.close(complete=True)
-    inside = sum(v for k, v in tm.total.items() if k != "output")
+    inside = sum(v for k, v in tm.total.items() if k != "output" and "inside" not in k)
     parts = dict(tm.total)
     parts["integration (drifts, kick, shifting, pressure)"] = sim.wall_time_stepping - inside
     parts["other (callbacks, sync)"] = total - sim.wall_time_stepping - parts.get("output", 0)
@@ -85,7 +92,7 @@ def main(argv=None):
     print(f"cavity nx = {a.nx}: {n} particles ({s.state.n_fluid} fluid), {steps} steps, "
           f"{a.threads} thread(s), {total:.2f} s, "
           f"{n * steps / sim.wall_time_stepping / 1e6:.2f} M particle-steps/s stepping, "
-          f"{s.model.n_builds} neighbour builds")
+          f"{s.model.n_builds} neighbour builds, {s.model.sweep} sweep")
     print(f"{'part':<50}{'seconds':>9}{'share':>8}")
     for k, v in sorted(parts.items(), key=lambda kv: -kv[1]):
         print(f"{k:<50}{v:>9.3f}{100 * v / total:>7.1f}%")

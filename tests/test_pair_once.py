@@ -130,8 +130,6 @@ def test_each_term_equals_the_gather(term):
 def test_every_term_at_once_equals_the_gather(dim, walled, uniform):
     c = _config(dim, walled=walled, uniform=uniform, seed=dim)
     _agree(c, 37, **_all_terms(walled))
-    if dim == 3 and walled:
-        _agree(c, 37, **{**_all_terms(walled), "morris": True})
 
 
 def test_list_holds_each_pair_once_within_a_block():

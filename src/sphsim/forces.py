@@ -418,13 +418,14 @@ def sweep(particles: SweepParticles, pairs, params: PairParams, *, kernel,
                    drho=np.empty(0) if drho is None else drho,
                    grad_c=none2 if grad_c is None else grad_c)
     p = params
+    u_shift = none2 if u_shift is None else u_shift
     if len(pairs) == 4:   # a PairOnceList (sphsim.paironce): each pair evaluated once
-        from .paironce import compiled_pair_once
-        f = compiled_pair_once(spec, kernel)
-    else:
-        f = compiled_sweep(spec, kernel)
-    f(*particles, *pairs, p.L, p.h, p.nu, p.visc_scale, p.k, p.D, p.r0, *mirror,
-      p.delta_dc, p.delta_g, none2 if u_shift is None else u_shift, *out)
+        from .paironce import pair_once_sweep
+        pair_once_sweep(spec, kernel, particles, pairs, p, mirror, u_shift, out)
+        return
+    compiled_sweep(spec, kernel)(
+        *particles, *pairs, p.L, p.h, p.nu, p.visc_scale, p.k, p.D, p.r0, *mirror,
+        p.delta_dc, p.delta_g, u_shift, *out)
 
 
 # A Numba kernel of 19 arguments: arrays and scalars only (the particles, the list, the

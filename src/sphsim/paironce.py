@@ -13,10 +13,14 @@ block and writes only its rows:
   from a's row for a only, as the gather sweep does; b's owner evaluates it again for b (a
   wall particle receives nothing: walls are not accelerated).
 
-No two threads write the same memory (no atomics), and each particle's sums are added in an
-order fixed by the list: first what the rows before it in its block added to it, in row
-order, then its own row. So results are bit for bit the same on 1, 2 or N threads; they
-differ from the gather sweep's at round-off only (the same terms, summed in another order).
+Two kernels do it: one over every row's one-sided entries (a ``prange`` over rows, each
+row's partial sums written to its own rows of the outputs), then one over the blocks (a
+``prange`` over blocks) for the two-sided pairs, each row finished once its own entries
+are in (no later row of its block adds to it). No two threads write the same memory (no
+atomics), and each particle's sums are added in an order fixed by the list: its one-sided
+entries, then what the rows before it in its block gave it, in row order, then its own
+two-sided entries. So results are bit for bit the same on 1, 2 or N threads; they differ
+from the gather sweep's at round-off only (the same terms, summed in another order).
 
 :class:`PairOnceList` is the neighbour list in that form, made from the CSR list of
 :mod:`sphsim.neighbors` by :func:`pair_once_list` each time it is rebuilt: row a lists first
@@ -53,7 +57,7 @@ from .kernels import eval_fr_select
 from .pairs import (density_diffusion_pair, density_pair, mirror_factor, pressure_pair,
                     transport_stress_pair, viscous_morris_pair, viscous_pair, wall_pair)
 
-__all__ = ["BLOCK", "PairOnceList", "pair_once_list", "compiled_pair_once"]
+__all__ = ["BLOCK", "PairOnceList", "pair_once_list", "pair_once_sweep", "compiled_pair_once"]
 
 # Rows a block, per dimension: a constant, so that the blocks (and the bits) do not depend
 # on the thread count. Large enough that most of a particle's neighbours share its block
@@ -387,40 +391,37 @@ _VARIANTS: dict = {}
 
 
 def compiled_pair_once(spec: SweepSpec, kernel):
-    """The compiled pair-once variant for ``spec`` and ``kernel``: a function of the gather
-    variant's arguments (:func:`sphsim.forces.compiled_sweep`) with a
-    :class:`PairOnceList`'s fields (block, offsets, split, indices) for the CSR list's.
-    Made once per process; Numba's cache keeps its two kernels on disk, keyed by their
+    """The two compiled kernels (one-sided, two-sided) of the pair-once variant for ``spec``
+    and ``kernel``, made once per process; Numba's cache keeps them on disk, keyed by their
     constants (the block size is an argument, not one of them)."""
     key = (spec, kernel.breaks.tobytes(), kernel.frcoefs.tobytes())
     f = _VARIANTS.get(key)
     if f is None:
         breaks, frcoefs = np.array(kernel.breaks), np.array(kernel.frcoefs)
-        f = _VARIANTS[key] = _pair_once_sweep(_make_one_sided(spec, breaks, frcoefs),
-                                              _make_two_sided(spec, breaks, frcoefs), spec)
+        f = _VARIANTS[key] = (_make_one_sided(spec, breaks, frcoefs),
+                              _make_two_sided(spec, breaks, frcoefs))
     return f
 
 
-def _pair_once_sweep(one_sided, two_sided, spec):
-    d = spec.dim
-    stress = spec.stress and spec.force
-    delta = spec.delta and spec.drho
-
-    # 30 arguments: those of the gather variant (forces._make_sweep), the block and split
-    def run(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, block, offsets,
-            split, indices, L, h, nu, visc_scale, k, D, r0, wall_n, wall_d, d_min, delta_dc,
-            delta_g, u_shift, acc, drho, grad_c):
-        # the stress sum T_a and the δ-SPH sum, kept apart until a's row is complete
-        tm = np.empty((n_fluid if stress else 0, d))
-        dds = np.empty(n_fluid if delta else 0)
-        one_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, offsets,
-                  split, indices, L, h, nu, visc_scale, D, r0, wall_n, wall_d, d_min,
-                  delta_g, u_shift, acc, drho, grad_c, tm, dds)
-        two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, block,
-                  offsets, split, indices, L, h, nu, visc_scale, k, delta_dc, delta_g,
-                  u_shift, acc, drho, grad_c, tm, dds)
-
-    return run
+def pair_once_sweep(spec: SweepSpec, kernel, particles, pairs: PairOnceList, params, mirror,
+                    u_shift: np.ndarray, out) -> None:
+    """The sweep of :func:`sphsim.forces.sweep` over a :class:`PairOnceList`: the same
+    arguments, unpacked there (``mirror``, ``u_shift`` and the outputs ``out`` given, empty
+    where absent)."""
+    one_sided, two_sided = compiled_pair_once(spec, kernel)
+    x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, nf = particles
+    acc, drho, grad_c = out
+    p = params
+    # the stress sum T_a and the δ-SPH sum, apart until a's row is complete
+    tm = np.empty((nf if spec.stress and spec.force else 0, spec.dim))
+    dds = np.empty(nf if spec.delta and spec.drho else 0)
+    one_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, nf, pairs.offsets,
+              pairs.split, pairs.indices, p.L, p.h, p.nu, p.visc_scale, p.D, p.r0,
+              mirror.normal, mirror.depth, mirror.d_min, p.delta_g, u_shift, acc, drho,
+              grad_c, tm, dds)
+    two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, nf, pairs.block,
+              pairs.offsets, pairs.split, pairs.indices, p.L, p.h, p.nu, p.visc_scale, p.k,
+              p.delta_dc, p.delta_g, u_shift, acc, drho, grad_c, tm, dds)
 
 
 def _flags(spec: SweepSpec):
