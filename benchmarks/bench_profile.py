@@ -92,7 +92,7 @@ def main(argv=None):
     print(f"cavity nx = {a.nx}: {n} particles ({s.state.n_fluid} fluid), {steps} steps, "
           f"{a.threads} thread(s), {total:.2f} s, "
           f"{n * steps / sim.wall_time_stepping / 1e6:.2f} M particle-steps/s stepping, "
-          f"{s.model.n_builds} neighbour builds, {s.model.sweep} sweep")
+          f"{s.model.n_builds} neighbour builds, {s.model.traversal} sweep")
     print(f"{'part':<50}{'seconds':>9}{'share':>8}")
     for k, v in sorted(parts.items(), key=lambda kv: -kv[1]):
         print(f"{k:<50}{v:>9.3f}{100 * v / total:>7.1f}%")

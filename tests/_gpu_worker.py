@@ -45,6 +45,10 @@ def compare(case, nx, steps, over, precision="float64") -> dict:
     from sphsim.integrators import StormerVerlet
     s1, cfg = _setup(case, nx, over)
     s2, _ = _setup(case, nx, over)
+    # the CPU's gather: the device's sweeps gather too, so the two sum each row's terms in
+    # the same order but for the CPU's reassociation (the pair-once sweep against the
+    # gather: tests/test_pair_once.py)
+    s1.model.sweep = "gather"
     cpu = StormerVerlet(s1.model, _shifting(cfg))
     dev = DeviceStepper(s2.model, _shifting(cfg), precision=precision)
     for integ, s in ((cpu, s1), (dev, s2)):

@@ -251,9 +251,9 @@ def _add_run_control(p):
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu",
                    help="step on the CPU (default) or a CUDA GPU (the gpu extra; docs/gpu.md)")
     p.add_argument("--sweep", choices=("auto", "pair_once", "gather"), default="auto",
-                   help="pair traversal of the sweeps: pair_once (each pair once, the "
-                        "default on one process) or gather (each particle over all its "
-                        "neighbours, as under mpiexec); equal at round-off")
+                   help="pair traversal of the sweeps: pair_once (each pair once) or "
+                        "gather (each particle over all its neighbours, as under mpiexec); "
+                        "auto (default): pair_once in 3D, gather in 2D; equal at round-off")
     p.add_argument("--precision", choices=("float64", "float32"), default="float64",
                    help="with --device cuda: float32 storage of the gathered arrays, "
                         "float64 sums (default float64)")

@@ -125,9 +125,10 @@ class WCSPH:
     skin : Verlet skin as a fraction of the support radius.
     sweep : how the sweeps traverse the pairs, the same terms either way (equal at
         round-off): ``"pair_once"`` — each fluid–fluid pair evaluated once and added to both
-        particles, in fixed blocks of the particle order (:mod:`sphsim.paironce`; faster);
+        particles, in fixed blocks of the particle order (:mod:`sphsim.paironce`);
         ``"gather"`` — each fluid particle gathers over all its neighbours
-        (:func:`sphsim.forces.sweep` over the CSR list; the MPI path's traversal).
+        (:func:`sphsim.forces.sweep` over the CSR list; the MPI path's traversal);
+        ``"auto"`` — the faster here: pair-once in 3D, the gather in 2D (docs/performance.md).
     """
 
     dim: int
@@ -149,7 +150,7 @@ class WCSPH:
     density_diffusion: str = "none"
     delta: float = 0.1
     skin: float = 0.1
-    sweep: str = "pair_once"
+    sweep: str = "auto"
     neighbors: NeighborList | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self):
@@ -173,8 +174,9 @@ class WCSPH:
         if self.density_diffusion not in ("none", "molteni", "fourtakas"):
             raise ValueError(f"unknown density_diffusion {self.density_diffusion!r}; known: "
                              "none, molteni, fourtakas")
-        if self.sweep not in SWEEPS:
-            raise ValueError(f"unknown sweep {self.sweep!r}; known: {', '.join(SWEEPS)}")
+        if self.sweep != "auto" and self.sweep not in SWEEPS:
+            raise ValueError(f"unknown sweep {self.sweep!r}; known: auto, "
+                             f"{', '.join(SWEEPS)}")
         if not self.delta >= 0.0:
             raise ValueError(f"delta must be >= 0, got {self.delta}")
         on = self.density_diffusion != "none"
@@ -274,11 +276,18 @@ class WCSPH:
               morris=self.viscous == "morris", mirror=self._mirror_geometry(state),
               u_shift=u_shift, acc=acc, drho=drho, grad_c=grad_c)
 
+    @property
+    def traversal(self) -> str:
+        """The sweep's traversal in use: :attr:`sweep`, with ``"auto"`` resolved."""
+        if self.sweep == "auto":
+            return "pair_once" if self.dim == 3 else "gather"
+        return self.sweep
+
     def _pairs(self, state):
         """The current neighbour list in the form :attr:`sweep` traverses: the CSR list, or
         its :class:`~sphsim.paironce.PairOnceList`, made once per list build."""
         nl = self.neighbors
-        if self.sweep == "gather":
+        if self.traversal == "gather":
             return Pairs(offsets=nl.offsets, indices=nl.indices)
         key = (id(nl), self.n_builds, state.n_fluid)
         if self._pair_once_of != key:

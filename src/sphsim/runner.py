@@ -32,7 +32,7 @@ class RunControl:
     ``check_every`` steps; ``on_blowup`` "stop" or "warn"; the density deviation allowed),
     the thread count ("auto", or an int), the device ("cpu" or "cuda", with its
     ``precision``) and the sweep's pair traversal (:attr:`sphsim.model.WCSPH.sweep`;
-    "auto": the model's own on one process, the gather under MPI)."""
+    "auto": pair-once in 3D and the gather in 2D on one process, the gather under MPI)."""
 
     progress: bool = True
     progress_seconds: float = 5.0
