@@ -105,7 +105,7 @@ def _run_control(args) -> dict:
     return {"checkpoint_every": args.checkpoint_every,
             "checkpoint_seconds": args.checkpoint_seconds, "on_blowup": args.on_blowup,
             "max_density_deviation": args.max_density_deviation, "threads": threads,
-            "device": args.device, "precision": args.precision}
+            "device": args.device, "precision": args.precision, "sweep": args.sweep}
 
 
 def _exit_code(sim) -> int:
@@ -265,6 +265,10 @@ def _add_run_control(p):
     p.add_argument("--device", choices=("cpu", "cuda"), default=None,
                    help="step on the CPU or a CUDA GPU (the gpu extra; docs/gpu.md); default: "
                         "the case's, cpu unless its file sets run.device")
+    p.add_argument("--sweep", choices=("auto", "pair_once", "gather"), default="auto",
+                   help="pair traversal of the sweeps: pair_once (each pair once) or "
+                        "gather (each particle over all its neighbours, as under mpiexec); "
+                        "auto (default): pair_once in 3D, gather in 2D; equal at round-off")
     p.add_argument("--precision", choices=("float64", "float32"), default=None,
                    help="with --device cuda: float32 storage of the gathered arrays, "
                         "float64 sums (default: the case's, float64)")

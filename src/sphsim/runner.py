@@ -34,8 +34,9 @@ class RunControl:
     wall time, on ``stream``), checkpoints (every ``checkpoint_every`` steps and/or
     ``checkpoint_seconds`` of wall time, and always at the end), the health check (every
     ``check_every`` steps; ``on_blowup`` "stop" or "warn"; the density deviation allowed),
-    the thread count ("auto", or an int) and the device ("cpu" or "cuda", with its
-    ``precision``)."""
+    the thread count ("auto", or an int), the device ("cpu" or "cuda", with its
+    ``precision``) and the sweep's pair traversal (:attr:`sphsim.model.WCSPH.sweep`;
+    "auto": pair-once in 3D and the gather in 2D on one process, the gather under MPI)."""
 
     progress: bool = True
     progress_seconds: float = 5.0
@@ -48,6 +49,7 @@ class RunControl:
     threads: Any = "auto"
     device: str | None = None       # None: the case's (Setup.device, "cpu" by default)
     precision: str | None = None    # None: the case's (Setup.precision)
+    sweep: str = "auto"
 
     def resolve(self, setup) -> None:
         """Fill what the command line left to the case: its device and precision, checked
@@ -140,6 +142,7 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
     mod, cfg = configure(case, config_file=config_file, overrides=overrides)
     if ctl.device is not None:
         _check_device(ctl.device, ctl.precision or "float64")
+    _check_sweep(ctl.sweep)
     if t_end is not None:
         cfg = mod.with_end_time(cfg, _end_time(t_end))
     if steps is not None and steps < 0:
@@ -200,6 +203,7 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     out = Path(out_dir)
     if ctl.device is not None:
         _check_device(ctl.device, ctl.precision or "float64")
+    _check_sweep(ctl.sweep)
     state, meta, _ = read_checkpoint(out)
     try:
         spec = str(meta["case"])
@@ -285,6 +289,12 @@ def source_revision() -> str:
         return __version__
 
 
+def _check_sweep(sweep):
+    from .model import SWEEPS
+    if sweep != "auto" and sweep not in SWEEPS:
+        raise ConfigError(f"--sweep must be auto, {', '.join(SWEEPS)}; got {sweep!r}")
+
+
 def _check_device(device, precision):
     if device != "cpu" or precision != "float64":   # (sphsim.gpu: an optional extra)
         from .gpu.drive import check_device
@@ -305,6 +315,8 @@ def _drive(mod, cfg, setup, writer, meta, out, steps, ctl: RunControl, *, fresh:
         from .gpu.drive import device_simulation
         sim, checker = device_simulation(setup, steps, ctl.precision)
     else:
+        if ctl.sweep != "auto":
+            setup.model.sweep = ctl.sweep
         sim, checker = setup.simulation(steps=steps, threads=ctl.threads), HealthCheck
     health = checker(rho0=setup.model.eos.rho0, domain=setup.domain, action=ctl.on_blowup,
                      stream=stream, max_density_deviation=setup.density_bound(ctl.max_density_deviation))

@@ -220,6 +220,10 @@ def _one_device(o: dict, setup=None) -> None:
     device = o.get("device") or (setup.device if setup is not None else "cpu")
     if device != "cpu":
         raise ConfigError("--device cuda runs in one process (not under mpiexec) for now")
+    # (each rank gathers each of its rows' sums in the one-process order: sphsim.parallel.nlist)
+    if o.get("sweep", "auto") not in ("auto", "gather"):
+        raise ConfigError("--sweep pair_once runs in one process; under mpiexec the sweeps "
+                          "gather (--sweep gather, or auto)")
 
 
 def _options(given: dict, allowed: dict) -> dict:
