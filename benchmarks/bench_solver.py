@@ -21,12 +21,22 @@ Cases: taylor_green 2D (h = 1.5 dx, Wendland C2: support radius 3 dx) at 10^4, 1
 particles (10^7 with --big), a 3D periodic box at 10^5 (10^6 with --big), and the lid-driven
 cavity in its default (most accurate) configuration at nx = 50, 100, 200.
 
-    python benchmarks/bench_solver.py [--quick] [--big] [--threads 1,2]
+    python benchmarks/bench_solver.py [--quick] [--big] [--threads 1,2] [--cases cavity:50,...]
+                                      [--targets host,x86-64-v3,x86-64-v2] [--reps 3]
+
+``--targets``: the same runs compiled for other instruction sets (``NUMBA_CPU_NAME`` in the
+child; ``host`` is what sphsim uses: the host's own, with 512-bit vectors on AVX-512,
+:mod:`sphsim.compilation`), ``--reps`` rounds of them alternating, the medians printed at
+the end — to see what a step depends on: ``x86-64-v3`` is AVX2 (256-bit, vector gathers, no
+AVX-512), ``x86-64-v2`` SSE 4.2 (128-bit, no gather instruction), ``x86-64`` SSE2. Each
+target compiles its own variants the first time (Numba caches by target).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -84,7 +94,7 @@ med = sorted(block)[nblock // 2]
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 inside = find_neighbors(st.x, model.kernel.radius(model.h), model.box)
 pairs = (inside.n_pairs - st.n) * st.n_fluid / st.n
-print(json.dumps(dict(case=kind, dim=st.dim, n=st.n, listed=model.neighbors.n_pairs / st.n,
+print(json.dumps(dict(case=kind, dim=st.dim, n=st.n, n_fluid=st.n_fluid, listed=model.neighbors.n_pairs / st.n,
                       inside=inside.n_pairs / st.n - 1, steps=steps, secs=secs, setup=setup,
                       pss=st.n * per / med, pairs=2 * pairs * per / med,
                       spread=max(block) / min(block) - 1 if nblock > 1 else None,
@@ -95,13 +105,17 @@ print(json.dumps(dict(case=kind, dim=st.dim, n=st.n, listed=model.neighbors.n_pa
 """
 
 
-def run(kind, n, threads, work):
+def run(kind, n, threads, work, target="host"):
     src = str(HERE.parent / "src")
+    env = dict(os.environ)
+    if target != "host":
+        env["NUMBA_CPU_NAME"] = target
+        env.pop("NUMBA_CPU_FEATURES", None)
     p = subprocess.run([sys.executable, "-c", CHILD, kind, str(n), str(threads), src,
-                        str(work), str(HERE)], capture_output=True, text=True)
+                        str(work), str(HERE)], capture_output=True, text=True, env=env)
     if p.returncode != 0:
         raise RuntimeError(p.stderr.strip().splitlines()[-1] if p.stderr else "failed")
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    return json.loads(p.stdout.strip().splitlines()[-1]) | {"target": target}
 
 
 def main(argv=None):
@@ -110,9 +124,17 @@ def main(argv=None):
     ap.add_argument("--big", action="store_true", help="add 10^7 (2D) and 10^6 (3D)")
     ap.add_argument("--threads", default="1,2,auto",
                     help="comma-separated thread counts; auto = the run's ThreadTuner")
+    ap.add_argument("--cases", default="",
+                    help="comma-separated kind:n (taylor_green:100000, cavity:100, box3d:100000)")
+    ap.add_argument("--targets", default="host",
+                    help="comma-separated instruction sets (NUMBA_CPU_NAME), host = sphsim's")
+    ap.add_argument("--reps", type=int, default=1, help="rounds over the targets")
     a = ap.parse_args(argv)
     threads = [t.strip() for t in a.threads.split(",")]
-    if a.quick:
+    targets = [t.strip() for t in a.targets.split(",")]
+    if a.cases:
+        plan = [(c.split(":")[0], int(float(c.split(":")[1]))) for c in a.cases.split(",")]
+    elif a.quick:
         plan = [("taylor_green", 10_000), ("taylor_green", 100_000), ("box3d", 20_000),
                 ("cavity", 50)]
     else:
@@ -127,21 +149,34 @@ def main(argv=None):
           f"{'B/part':>8}{'thr':>8}{'spread':>8}")
     print("(B/part: peak RSS above the interpreter and libraries, per particle)")
     rows = []
-    for kind, n in plan:
-        for t in threads:
-            try:
-                r = run(kind, n, t, work)
-            except RuntimeError as e:
-                print(f"{kind:<13} n={n}: {e}")
-                continue
-            rows.append(r)
-            print(f"{r['case']:<13}{r['dim']:>4}{r['n']:>11,}{r['listed']:>8.1f}/{r['inside']:<5.1f}"
-                  f"{r['steps']:>7}{r['secs']:>9.2f}{r['setup']:>9.1f}{r['pss'] / 1e6:>13.3f}"
-                  f"{r['pairs'] / 1e6:>11.1f}{r['rss'] / 2**20:>9.0f}"
-                  f"{(r['rss'] - r['base']) / r['n']:>8.0f}"
-                  f"{r['threads']:>8}"
-                  + (f"{r['spread'] * 100:>7.0f}%" if r["spread"] is not None else f"{'—':>8}"),
-                  flush=True)
+    for kind, n, t, target in [(k, n, t, g) for k, n in plan for t in threads
+                               for rep in range(a.reps)
+                               for g in (targets if rep % 2 == 0 else targets[::-1])]:
+        try:
+            r = run(kind, n, t, work, target)
+        except RuntimeError as e:
+            print(f"{kind:<13} n={n} {target}: {e}")
+            continue
+        r["spec"] = f"{kind}:{n}"
+        rows.append(r)
+        print(f"{r['case']:<13}{r['dim']:>4}{r['n']:>11,}{r['listed']:>8.1f}/{r['inside']:<5.1f}"
+              f"{r['steps']:>7}{r['secs']:>9.2f}{r['setup']:>9.1f}{r['pss'] / 1e6:>13.3f}"
+              f"{r['pairs'] / 1e6:>11.1f}{r['rss'] / 2**20:>9.0f}"
+              f"{(r['rss'] - r['base']) / r['n']:>8.0f}"
+              f"{r['threads']:>8}"
+              + (f"{r['spread'] * 100:>7.0f}%" if r["spread"] is not None else f"{'—':>8}")
+              + ("" if target == "host" else f"  {target}"), flush=True)
+    if len(targets) > 1:
+        print("medians over the rounds, M particle-steps/s (and over host):")
+        for kind, n in plan:
+            for t in threads:
+                got = {g: [r["pss"] for r in rows if r["spec"] == f"{kind}:{n}"
+                           and r["target"] == g and str(r["threads"]) == t] for g in targets}
+                med = {g: statistics.median(v) for g, v in got.items() if v}
+                print(f"  {kind} {n} threads {t}: " + ", ".join(
+                    f"{g} {v / 1e6:.3f}" + ("" if "host" not in med or g == "host" else
+                                            f" ({v / med['host']:.2f})")
+                    for g, v in med.items()))
     return rows
 
 

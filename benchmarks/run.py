@@ -4,7 +4,7 @@ Protocol for a benchmark module: a function ``main(argv: list[str] | None)`` tha
 own options and accepts at least ``--quick`` (smaller sizes, for a smoke run). Arguments given
 here after the flags of this script are passed on to every main.
 
-Usage: ``python benchmarks/run.py [--quick] [--only NAME] [--json PATH] [extra args for each main]``
+Usage: ``python benchmarks/run.py [--quick] [--only NAME[,NAME...]] [--json PATH] [extra args for each main]``
 
 A full run (no ``--quick``, no ``--only``) also writes ``benchmarks/results/latest.json``:
 when and where it ran (UTC time, commit, CPU model, cores, memory, load average before and
@@ -94,22 +94,38 @@ def write_record(path: Path, record: dict) -> None:
     print(f"wrote {path}", flush=True)
 
 
+def peer_record(script: str, argv: list[str], started: str, load_before: list,
+                rows: list[dict]) -> dict:
+    """The record of a side-by-side benchmark (``vs_*.py``), in the form of ``make bench``'s:
+    when, where, the command and its rows, kept at ``benchmarks/results/<script>.json``."""
+    return {"format": "sphsim-bench-1", "started_utc": started,
+            "command": f"python benchmarks/{script}.py" + "".join(f" {x}" for x in argv),
+            "load_average_before": load_before, "machine": machine(),
+            "benchmarks": {script: {"ok": True, "result": rows}},
+            "finished_utc": _now(), "load_average_after": list(os.getloadavg())}
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="pass --quick to every benchmark")
-    p.add_argument("--only", default=None, help="run only bench_<ONLY>.py")
+    p.add_argument("--only", default=None,
+                   help="run only bench_<ONLY>.py (a comma-separated list for several)")
     p.add_argument("--json", default=None, metavar="PATH",
                    help=f"write the record here (a full run writes {LATEST.relative_to(HERE.parent)})")
     a, rest = p.parse_known_args(argv)
     paths = sorted(HERE.glob("bench_*.py"))
     if a.only:
-        paths = [q for q in paths if q.stem == f"bench_{a.only}" or q.stem == a.only]
-        if not paths:
-            p.error(f"no benchmark named {a.only!r}")
+        names = [n.strip() for n in a.only.split(",") if n.strip()]
+        unknown = [n for n in names if not any(q.stem in (f"bench_{n}", n) for q in paths)]
+        if unknown:
+            p.error(f"no benchmark named {', '.join(map(repr, unknown))}")
+        paths = [q for q in paths if any(q.stem in (f"bench_{n}", n) for n in names)]
     out = Path(a.json) if a.json else (LATEST if not (a.quick or a.only) else None)
-    record = {"format": "sphsim-bench-1",
-              "started_utc": datetime.datetime.now(datetime.timezone.utc)
-              .isoformat(timespec="seconds"),
+    record = {"format": "sphsim-bench-1", "started_utc": _now(),
               "command": "python benchmarks/run.py" + "".join(f" {x}" for x in
                                                            (argv if argv is not None
                                                             else sys.argv[1:])),
@@ -130,8 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         entry["seconds"] = round(time.perf_counter() - t0, 1)
         record["benchmarks"][path.stem] = entry
         print(f"=== {path.name}: {time.perf_counter() - t0:.1f} s\n", flush=True)
-    record["finished_utc"] = datetime.datetime.now(datetime.timezone.utc).isoformat(
-        timespec="seconds")
+    record["finished_utc"] = _now()
     record["load_average_after"] = list(os.getloadavg())
     if out is not None:
         write_record(out, record)
