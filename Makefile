@@ -49,3 +49,4 @@ clean:
 .PHONY: bench-pysph
 bench-pysph: $(STAMP)
 	nice $(PY) benchmarks/vs_pysph.py
+	nice $(PY) benchmarks/vs_pysph_time_to_solution.py

@@ -1,10 +1,10 @@
 """Two threads against one — or the pair-once sweep against the gather — measured in
-alternation inside one process.
+alternation inside one process (``main`` returns the rows, which ``make bench`` records).
 
     python benchmarks/bench_threads.py [--quick] [--pairs 15] [--block-seconds 0.25] [--cases ...]
     python benchmarks/bench_threads.py --sweeps --threads 1 [...]
 
-Issue 6 asks for 2 threads ≥ 1.6× one "when the machine gives two cores". On a host whose
+The question is what two threads give "when the machine gives two cores". On a host whose
 speed moves by 10–40 % from one second to the next, and which lends its second core away
 now and then, two runs made minutes apart (``bench_solver.py``'s separate processes) compare
 different machines. Here one process steps the workload in blocks of about
@@ -158,11 +158,14 @@ def main(argv=None) -> int:
               f"{quart:>13}{span:>13}{r['m1']:>13.3f}{r['m2']:>13.3f}")
     print("M = median million particle-steps per second over the blocks of that count")
     steal1 = _steal_seconds()
-    if steal0 is not None and steal1 is not None:
-        print(f"CPU time stolen by the hypervisor meanwhile: {steal1 - steal0:.2f} s of "
+    stolen = None if steal0 is None or steal1 is None else steal1 - steal0
+    if stolen is not None:
+        print(f"CPU time stolen by the hypervisor meanwhile: {stolen:.2f} s of "
               f"{time.perf_counter() - wall0:.0f} s (/proc/stat)")
-    return 0
+    return {"compare": what, "labels": list(lab), "rows": rows, "stolen_s": stolen,
+            "seconds": time.perf_counter() - wall0}
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    status = main()
+    sys.exit(status if isinstance(status, int) else 0)

@@ -210,6 +210,11 @@ def _ints(text: str) -> list[int]:
     return out
 
 
+def _now() -> str:
+    import datetime
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
 def _pss(r: dict) -> float:
     return r["n"] * r["steps"] / r["secs"]
 
@@ -226,6 +231,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="sphsim's cavity: its default (Wendland C2, h = 1.5 dx) or PySPH's "
                          "quintic spline at h = dx; support 3 dx either way")
     ap.add_argument("--install-only", action="store_true", help="(re)install PySPH and stop")
+    ap.add_argument("--json", default=None, metavar="PATH",
+                    help="write the record here (a run without --quick writes "
+                         "benchmarks/results/vs_pysph.json, which the performance page shows)")
     ap.add_argument("--quick", action="store_true", help="nx 50, 100 steps, 1 rep, 1 thread")
     a = ap.parse_args(argv)
     global SPHSIM_KERNEL
@@ -234,6 +242,7 @@ def main(argv: list[str] | None = None) -> int:
         a.nx, a.steps, a.reps, a.threads = [50], 100, 1, [1]
     if a.steps < 1 or a.reps < 1:
         ap.error("--steps and --reps must be at least 1")
+    started, load_before = _now(), list(os.getloadavg())
     try:
         if a.install_only or not STAMP.exists():
             install()
@@ -273,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{'sphsim M p-steps/s':>26}{'PySPH M p-steps/s':>26}{'sphsim/PySPH':>14}")
     print(head)
     print("-" * len(head))
+    out = []
     for nx, t, res in rows:
         cells = []
         for prog in ("sphsim", "pysph"):
@@ -282,6 +292,17 @@ def main(argv: list[str] | None = None) -> int:
         fmt = [f"{m:.3f} [{lo:.3f}–{hi:.3f}]" for m, lo, hi in cells]
         print(f"{nx:>5}{t:>4}{f'{ns}/{npy}':>24}{a.steps:>7}{fmt[0]:>26}{fmt[1]:>26}"
               f"{cells[0][0] / cells[1][0]:>14.2f}")
+        out.append({"nx": nx, "threads": t, "particles": [ns, npy], "steps": a.steps,
+                    "reps": a.reps, "sphsim_kernel": a.sphsim_kernel,
+                    "sphsim_mpss": list(cells[0]), "pysph_mpss": list(cells[1]),
+                    "ratio": cells[0][0] / cells[1][0]})
+    path = a.json or (None if a.quick else str(HERE / "results" / "vs_pysph.json"))
+    if path:
+        sys.path.insert(0, str(HERE))
+        from run import peer_record, write_record
+        write_record(Path(path), peer_record("vs_pysph", list(argv if argv is not None
+                                                              else sys.argv[1:]),
+                                             started, load_before, out))
     return 0
 
 

@@ -3,8 +3,8 @@ against the converged solution.
 
     python benchmarks/vs_pysph_cavity_accuracy.py [--nx 50] [--re 100] [--tf 10] [--threads 2]
 
-Issue 4's peer figures (PySPH's transport-velocity cavity, nx = 50, Re = 100, t = 10: RMS
-0.0075 / 0.0063 U against Ghia) were measured with PySPH's own post-processing. This runs
+PySPH's transport-velocity cavity (nx = 50, Re = 100, t = 10) scores RMS 0.0075 / 0.0063 U
+against Ghia with PySPH's own post-processing. This runs
 the example unchanged (``pysph.examples.cavity``, its own h = dx quintic spline, c0 = 10 U,
 t = 10 or ``--tf``, output every 0.1 s: ``--pfreq`` = 0.1 s / its δt) through
 ``benchmarks/vs_pysph/pysph_cavity_frames.py`` in PySPH's environment
@@ -13,7 +13,9 @@ scores the frames of its last second with sphsim's estimator
 (:func:`sphsim.cases.cavity.centrelines`: J^γ over fluid and solid particles, each solid at
 its velocity, PySPH's quintic spline at PySPH's h; the 11 frames' mean) against Ghia's
 points and against the converged finite-difference solution at the same points
-(:func:`sphsim.cases.cavity.converged`).
+(:func:`sphsim.cases.cavity.converged`), and with sphsim's primary score, the fluid
+particles alone against the converged solution
+(:func:`sphsim.cases.cavity_reference.fluid_score`).
 """
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ sys.path.insert(0, str(HERE))
 import vs_pysph  # noqa: E402  (the PySPH environment and its installer)
 
 from sphsim.cases import cavity  # noqa: E402
+from sphsim.cases.cavity_reference import fluid_score  # noqa: E402
 
 DRIVER = HERE / "vs_pysph" / "pysph_cavity_frames.py"
 
@@ -59,8 +62,9 @@ def run(nx: int, re: float, tf: float, threads: int, tmp: Path) -> dict:
                        "density": g["rho"], "velocity": np.c_[g["u"], g["v"]]})
     c = cavity.centrelines(frames, h=float(d["h"]), kernel="quintic_spline", re=re,
                            walls=True)
-    return {"c": c, "frames": len(frames), "t": (frames[0]["time"], frames[-1]["time"]),
-            "secs": float(d["run_seconds"])}
+    primary = fluid_score(frames, re, 1.0 / nx)
+    return {"c": c, "primary": primary, "frames": len(frames),
+            "t": (frames[0]["time"], frames[-1]["time"]), "secs": float(d["run_seconds"])}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -89,6 +93,10 @@ def main(argv: list[str] | None = None) -> int:
     if cv:
         print(f"  against the converged solution: RMS u {cv['rms_u']:.4f}, v {cv['rms_v']:.4f}, "
               f"max {max(cv['max_u'], cv['max_v']):.4f} U")
+    p = r["primary"]
+    print(f"  sphsim's primary score (the fluid particles alone against the converged "
+          f"solution): RMS u {p['rms_u']:.4f}, v {p['rms_v']:.4f}, max "
+          f"{max(p['max_u'], p['max_v']):.4f} U")
     return 0 if all(map(math.isfinite, (c["rms_u"], c["rms_v"]))) else 1
 
 

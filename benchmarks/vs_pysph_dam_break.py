@@ -2,8 +2,8 @@
 
     python benchmarks/vs_pysph_dam_break.py [--schemes wcsph,aha] [--tf 0.70]
 
-Issue 7's target (the surge front within 5 % of Martin & Moyce up to T = 3) has no peer
-figure in the issue; this prints one. It runs PySPH's example ``dam_break_2d`` unchanged
+The dam break's target (the surge front within 5 % of Martin & Moyce up to T = 3) needs a
+peer figure beside it; this prints one. It runs PySPH's example ``dam_break_2d`` unchanged
 (column width a = 1 m, height 2a, dx = a/33, its schemes: ``wcsph`` — Monaghan's WCSPH with
 artificial viscosity α = 0.1, Wendland quintic kernel — and ``aha`` — Adami, Hu & Adams's
 walls, quintic spline) to ``--tf`` seconds (0.70 s is T = 3.1), through

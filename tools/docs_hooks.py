@@ -300,6 +300,33 @@ def performance_markdown() -> str:
         for k, v in sorted(prof.items(), key=lambda kv: -kv[1]):
             out.append(f"| {k} | {v:.3f} | {100 * v / total:.1f} % |")
         out.append("")
+    thr = (b.get("bench_threads") or {}).get("result")
+    if isinstance(thr, dict) and thr.get("rows"):
+        lab = thr["labels"]
+        out += [f"### {thr['compare'].capitalize()}, alternated in one process "
+                "(`benchmarks/bench_threads.py`)", "",
+                "Blocks of steps alternate between the two settings; each adjacent pair "
+                "gives a ratio, so the host's drift cancels within it. Median ratio, "
+                "quartiles, range; M particle-steps/s, the median block of each setting."
+                + ("" if thr.get("stolen_s") is None else
+                   f" CPU time the hypervisor took meanwhile: {thr['stolen_s']:.1f} s of "
+                   f"{thr.get('seconds', 0):.0f} s."), "",
+                f"| case | particles | {lab[2]} | quartiles | range | {lab[0]} M | {lab[1]} M |",
+                "|---|---|---|---|---|---|---|"]
+        for r in thr["rows"]:
+            out.append(f"| {r['kind']} | {r['n']:,} | {r['median']:.2f} × | {r['q1']:.2f}–"
+                       f"{r['q3']:.2f} | {r['lo']:.2f}–{r['hi']:.2f} | {r['m1']:.3f} | "
+                       f"{r['m2']:.3f} |")
+        out.append("")
+    mach = ((b.get("bench_machine") or {}).get("result") or {}).get("rows")
+    if mach:
+        out += ["### What one core does (`benchmarks/bench_machine.py`)", "",
+                "The limits a sweep's pair rate is read against (the module says what each "
+                "loop measures); best of the repetitions.", "",
+                "| figure | value | unit | |", "|---|---|---|---|"]
+        for r in mach:
+            out.append(f"| {r['figure']} | {r['value']:.3g} | {r['unit']} | {r['note']} |")
+        out.append("")
     ops = (b.get("bench_operators") or {}).get("result")
     if ops:
         out += ["### Neighbour search and one G^k sweep (`benchmarks/bench_operators.py`)", "",
@@ -311,12 +338,123 @@ def performance_markdown() -> str:
                        f"{r['sweep_s']:.4f} | {r['n_pairs'] / r['sweep_s']:.3g} | "
                        f"{r['bytes_per_particle']:.0f} ({r['nl_bytes_per_particle']:.0f}) |")
         out.append("")
+    out += _roofline(b)
+    out += _peer_markdown()
     rest = [f"`{k}` {v.get('seconds', '?')} s" + ("" if v.get("ok", True) else
                                                  f" (failed: {v.get('error')})")
             for k, v in b.items()]
-    out += ["Every benchmark of the run and its time: " + ", ".join(rest) + ". "
-            "(`bench_threads` prints its table and returns no rows.)"]
+    out += ["Every benchmark of the run and its time: " + ", ".join(rest) + "."]
     return "\n".join(out)
+
+
+# The work of one listed neighbour entry in the cavity's two sweeps, counted from the pair
+# terms (sphsim.forces, sphsim.pairs) in the cavity's default configuration (2D, k = 1,
+# central viscous term, transport stress, G{1} for shifting): the force sweep's entry takes
+# about 52 flops, one square root and one division, and loads 12 numbers of b; the density
+# sweep's about 21 flops and one square root, and loads 5. Per entry of either sweep, on
+# average:
+ENTRY_FLOPS, ENTRY_LOADS, ENTRY_SQRT_DIV = 37.0, 8.5, 0.75
+
+
+def _roofline(b: dict) -> list[str]:
+    """The cavity step against this machine's limits, from the record's bench_solver,
+    bench_profile and bench_machine results."""
+    mach = {r["figure"]: r["value"] for r in
+            ((b.get("bench_machine") or {}).get("result") or {}).get("rows", [])}
+    rows = [r for r in (b.get("bench_solver") or {}).get("result") or []
+            if r["case"] == "cavity" and r["threads"] == 1]
+    prof = (b.get("bench_profile") or {}).get("result") or {}
+    if not (mach and rows and prof):
+        return []
+    r = max(rows, key=lambda r: r["n"] if r["n"] < 20000 else 0)   # nx = 100
+    nf = r.get("n_fluid", r["n"])
+    entries = 2 * r["listed"] * nf / r["n"]             # listed entries a particle-step
+    step_ns = 1e9 / r["pss"]
+    share = sum(v for k, v in prof.items() if "sweep" in k) / sum(prof.values())
+    per = step_ns * share / entries                      # ns an entry, in the sweeps
+    ghz = 4.0 / mach["add latency"]
+    flop = ENTRY_FLOPS / mach["vector flop/s"]
+    root = ENTRY_SQRT_DIV * mach["sqrt + div"]
+    loads = ENTRY_LOADS * mach.get("gather 16 KiB scalar", mach.get("gather 16 KiB", 0.0))
+    return ["### The step against the machine's limits", "",
+            f"The cavity at nx = 100 ({r['n']:,} particles, {r['listed']:.1f} listed neighbour "
+            f"entries a particle, the skin's included), one thread: {r['pss'] / 1e6:.3f} M "
+            f"particle-steps/s, so {step_ns:.0f} ns a particle-step, of which the two sweeps "
+            f"take {100 * share:.0f} % (the profile above): **{per:.1f} ns a listed entry, "
+            f"about {per * ghz:.0f} cycles** at the {ghz:.2f} GHz the addition chain ran at. "
+            "What an entry needs, at this core's measured rates:", "",
+            "| resource | per entry | at this core's rate |", "|---|---|---|",
+            f"| arithmetic | about {ENTRY_FLOPS:.0f} flops | {flop:.1f} ns at "
+            f"{mach['vector flop/s']:.1f} Gflop/s |",
+            f"| square root and division | {ENTRY_SQRT_DIV:g} of `1/sqrt` | {root:.1f} ns |",
+            f"| loads of the neighbour's fields | about {ENTRY_LOADS:g} | {loads:.1f} ns at the "
+            "random-gather rate within L1 |",
+            f"| memory | under 10 bytes (the list and the fields stream through once a sweep) "
+            f"| {10 / mach['triad']:.1f} ns at {mach['triad']:.1f} GB/s |", "",
+            f"Even added up, the limits come to {flop + root + loads:.1f} ns, "
+            f"{per / (flop + root + loads):.1f} × less than an entry takes"
+            + (". The sweeps are then bound by neither the arithmetic nor the memory but by "
+               "the latency of each entry's chain — the index, the neighbour's position, the "
+               "distance, its square root, the kernel's polynomial, the products and the sums "
+               "— of which the core keeps only a few in flight (see [where the time goes]"
+               "(#where-a-steps-time-goes))." if per > 2 * (flop + root + loads) else
+               ": the sweeps run close to what the core's units allow."), ""]
+
+
+def _peer_markdown() -> list[str]:
+    """The side-by-side records, ``benchmarks/results/vs_*.json`` (``make bench-pysph``):
+    each its own table with its command, date and machine."""
+    out = []
+    path = BENCH.parent / "vs_pysph.json"
+    if path.exists():
+        rec = json.loads(path.read_text())
+        m = rec.get("machine", {})
+        rows = rec["benchmarks"]["vs_pysph"]["result"]
+        out += ["### sphsim against PySPH 1.0b2 (`benchmarks/vs_pysph.py`, `make bench-pysph`)",
+                "", _record_line(rec) + " The lid-driven cavity at Re = 100, the same particles (fluid + wall) and "
+                "steps; median [min–max] of the alternated runs, M particle-steps/s.", "",
+                "| nx | threads | particles sphsim / PySPH | sphsim | PySPH | sphsim / PySPH |",
+                "|---|---|---|---|---|---|"]
+        for r in rows:
+            s, p = r["sphsim_mpss"], r["pysph_mpss"]
+            out.append(f"| {r['nx']} | {r['threads']} | {r['particles'][0]:,} / "
+                       f"{r['particles'][1]:,} | {s[0]:.3f} [{s[1]:.3f}–{s[2]:.3f}] | "
+                       f"{p[0]:.3f} [{p[1]:.3f}–{p[2]:.3f}] | {r['ratio']:.2f} |")
+        out.append("")
+    path = BENCH.parent / "vs_pysph_time_to_solution.json"
+    if path.exists():
+        rec = json.loads(path.read_text())
+        res = rec["benchmarks"]["vs_pysph_time_to_solution"]["result"]
+        out += ["### Time to the same answer, sphsim and PySPH 1.0b2 "
+                "(`benchmarks/vs_pysph_time_to_solution.py`, `make bench-pysph`)", "",
+                _record_line(rec) + " The cavity at Re = 100 to t = 10, each program at its "
+                "own resolutions; the error is sphsim's primary score (the fluid particles "
+                "against the converged solution, the larger of the u and v RMS, units of U) "
+                "for both; seconds from the start of the run's process to its end. At each "
+                "PySPH run's error, sphsim's time is interpolated between its two runs that "
+                "bracket it (its coarsest run's time where PySPH's error is above it).", "",
+                "| threads | PySPH nx | error | PySPH s | sphsim s | PySPH / sphsim |",
+                "|---|---|---|---|---|---|"]
+        for r in res["summary"]:
+            got = r["sphsim_s"] is not None
+            out.append(f"| {r['threads']} | {r['pysph_nx']} | {r['error']:.4f} | "
+                       f"{r['pysph_s']:.0f} | " + (f"{r['sphsim_s']:.0f} | {r['ratio']:.1f} |"
+                                                  if got else "not reached | — |"))
+        out += ["", "The runs:", "", "| program | nx | threads | t | error u / v | s |",
+                "|---|---|---|---|---|---|"]
+        for r in res["runs"]:
+            out.append(f"| {r['program']} | {r['nx']} | {r['threads']} | {r['t_end']:.1f} | "
+                       f"{r['rms_u']:.4f} / {r['rms_v']:.4f} | {r['secs']:.0f} |")
+        out.append("")
+    return out
+
+
+def _record_line(rec: dict) -> str:
+    m = rec.get("machine", {})
+    return (f"Command: `{rec.get('command')}`. Recorded {rec.get('started_utc')} to "
+            f"{rec.get('finished_utc')}, commit {m.get('commit', '?')}, on "
+            f"{m.get('cpu', '?')} ({m.get('cores', '?')} cores), load average "
+            f"{_fmt((rec.get('load_average_before') or [None])[0], '.1f')} before.")
 
 
 GENERATORS = {"cli": cli_markdown, "cases": cases_markdown,
