@@ -49,3 +49,9 @@ clean:
 .PHONY: bench-pysph
 bench-pysph: $(STAMP)
 	nice $(PY) benchmarks/vs_pysph.py
+
+# sphsim against SPlisHSPlasH 2.19 on the 3D dam break (first run installs the pysplishsplash
+# wheel into benchmarks/splash-env)
+.PHONY: bench-splash
+bench-splash: $(STAMP)
+	nice $(PY) benchmarks/vs_splishsplash.py
