@@ -22,12 +22,13 @@ positions.
 The scene (:func:`scene`) is written from sphsim's own ``dam_break3d`` parameters at the
 same ``nx`` (the column a × 2a × depth on sphsim's lattice, the tank, gravity −y, ρ0, ν):
 
-- ``simulationMethod`` 0 (WCSPH), ``cflMethod`` 0 and a fixed ``timeStepSize``;
+- ``simulationMethod`` 0 (WCSPH: its step is one symplectic Euler step, v += a δt then
+  x += v δt; sphsim's is Störmer–Verlet, §3), ``cflMethod`` 0 and a fixed ``timeStepSize``;
 - particle radius dx/2; the fluid block is placed so that its regular sampling puts the
   particles on sphsim's lattice, (i + ½) dx;
 - the equation of state p = k ((ρ/ρ0)^γ − 1) with γ = ξ = 7 and k = ρ0 c0² / ξ, c0 =
-  sphsim's (10 √(2 g a)): sphsim's Tait equation, term for term (§5); SPlisHSPlasH clamps
-  ρ ≥ ρ0 (no tension), as sphsim's C = −1 does at the free surface;
+  sphsim's (10 √(2 g a)): sphsim's Tait equation with C = −1, term for term (§5), except
+  that SPlisHSPlasH clamps ρ ≥ ρ0 in it (no negative pressure; sphsim keeps it);
 - viscosity: its standard (Morris-type) viscosity with coefficient ν (10⁻⁶ m²/s), none at
   the boundary;
 - kernel: the scene leaves SPlisHSPlasH's default, the cubic spline with support radius
@@ -36,9 +37,13 @@ same ``nx`` (the column a × 2a × depth on sphsim's lattice, the tank, gravity 
 - the tank: a ``RigidBodies`` open-top box (an OBJ the script writes, 5 faces, its walls
   on the centres of sphsim's first wall layer, half a spacing outside the fluid) with
   ``isWall``, static, particle-sampled (``boundaryHandlingMethod`` 0, Akinci et al. 2012,
-  ``samplingMode`` 1: regular triangle sampling): one layer of boundary particles;
+  ``samplingMode`` 1: regular triangle sampling): one layer of boundary particles, which
+  mirror the fluid particle's pressure;
   sphsim: its Adami walls, layers to fill the support (§2);
-- no output: the exporters stay off.
+- no output: the exporters stay off;
+- the start: both columns at rest; SPlisHSPlasH's density is a kernel sum, so its column
+  starts at the lattice's uniform density, without the hydrostatic pressure sphsim starts
+  with (its column first falls into its own compression).
 
 SPlisHSPlasH's time step is fixed; ``--bisect`` finds the largest stable one: runs from rest
 to T = t √(2g/a) = ``--bisect-T`` (0.5), a run with a NaN or a fluid particle past the
@@ -58,7 +63,11 @@ post-step callback's stamps). Figures per program: (a) fluid particle-steps per 
 (b) pair evaluations per second = the mean neighbours of a fluid particle inside its kernel
 support (fluid and wall, counted at the end of the run: sphsim from a neighbour search at
 its support radius, splash from its own neighbour lists) × fluid particles × steps / s,
-(c) wall seconds per simulated second. Median over the repetitions and min–max.
+(c) wall seconds per simulated second. Median over the repetitions and min–max; the JSON
+also holds each run's CPU seconds (on a shared machine they move less than the wall
+seconds; with two threads, CPU ≈ wall says the threads shared one core) and, for sphsim,
+``listed``, the mean neighbours in its own Verlet list (the support and its skin), the
+pairs its sweeps visit.
 
 ``--front``: splash's surge front (sphsim's own :func:`sphsim.cases.dam_break.front` on the
 positions read back through the API) against Martin & Moyce at T = 1, 2, 3 and scored as
