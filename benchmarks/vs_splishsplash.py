@@ -389,7 +389,8 @@ def parse(argv):
 
 def main(argv: list[str] | None = None) -> int:
     a = parse(argv)
-    record = {"when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "nx": a.nx,
+    started = time.strftime("%Y-%m-%dT%H:%M:%S+00:00", time.gmtime())
+    record = {"when": started, "nx": a.nx,
               "load_before": os.getloadavg()[0]}
     try:
         if a.install_only or not STAMP.exists():
@@ -418,6 +419,15 @@ def main(argv: list[str] | None = None) -> int:
     record["load_after"] = os.getloadavg()[0]
     if a.json:
         a.json.write_text(json.dumps(record, indent=1, default=float))
+    if "timing" in record:   # the record the performance page shows
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from run import peer_record, write_record
+        write_record(Path(__file__).resolve().parent / "results" / "vs_splishsplash.json",
+                     peer_record("vs_splishsplash", list(argv if argv is not None
+                                                         else sys.argv[1:]), started,
+                                 [record["load_before"]],
+                                 {"nx": a.nx, "warmup": a.warmup, "measure": a.measure,
+                                  "reps": a.reps, "timing": record["timing"]}))
     return 0
 
 

@@ -421,6 +421,29 @@ def _peer_markdown() -> list[str]:
                        f"{r['particles'][1]:,} | {s[0]:.3f} [{s[1]:.3f}–{s[2]:.3f}] | "
                        f"{p[0]:.3f} [{p[1]:.3f}–{p[2]:.3f}] | {r['ratio']:.2f} |")
         out.append("")
+    path = BENCH.parent / "vs_splishsplash.json"
+    if path.exists():
+        rec = json.loads(path.read_text())
+        res = rec["benchmarks"]["vs_splishsplash"]["result"]
+        out += ["### sphsim against SPlisHSPlasH 2.19 (`benchmarks/vs_splishsplash.py`, "
+                "`make bench-splash`)", "",
+                _record_line(rec) + f" The 3D dam break at nx = {res['nx']}, the same fluid "
+                "particles; each program with its own boundary (SPlisHSPlasH: one layer of "
+                "Akinci boundary particles; sphsim: its wall layers), kernel (cubic spline, "
+                "support 2 dx; Wendland C2, support 3 dx) and time step (SPlisHSPlasH: the "
+                "largest stable fixed step, bisected; sphsim: its automatic one); "
+                f"{res['warmup']:g} s simulated to warm up, then {res['measure']:g} s timed; "
+                "medians of the alternated runs. Pairs: a fluid particle's neighbours inside "
+                "the support × fluid particles × steps / s.", "",
+                "| program | threads | fluid / boundary | neighbours | δt s | M fluid "
+                "particle-steps/s | M pairs/s | wall s per simulated s |",
+                "|---|---|---|---|---|---|---|---|"]
+        for r in res["timing"]:
+            out.append(f"| {r['program']} | {r['threads']} | {r['n_fluid']:,} / "
+                       f"{r['n_boundary']:,} | {r['neighbours']:.1f} | {r['dt']:.2e} | "
+                       f"{r['psteps'] / 1e6:.3f} | {r['pairs'] / 1e6:.2f} | "
+                       f"{r['wall_per_sim']:.0f} |")
+        out.append("")
     path = BENCH.parent / "vs_pysph_time_to_solution.json"
     if path.exists():
         rec = json.loads(path.read_text())
