@@ -94,17 +94,17 @@ def _agree(c, block, **terms):
         assert np.abs(got - ref).max() <= TOL * scale
 
 
-# The terms in four groups, each term on in one of them: every group is a variant of each
-# sweep to compile (tens of seconds each for the first run on a machine), and each term
-# moves the outputs by far more than 1e-12 of their size (ν = 0.2 makes the viscous force
-# the larger part of acc, the pressure gradient some 5 %), so a wrong term in a group fails.
+# Every term on in at least one compiled variant (each variant is tens of seconds of
+# compilation the first time on a machine): all of them at once (ALL, the walled terms only
+# with walls), plus the two that exclude others — the k = 1 form of the pressure and density
+# terms (a compile-time specialisation) and the Morris viscous force (instead of the central
+# one), with the Lennard-Jones repulsion and the stress. Each term moves the outputs by far
+# more than 1e-12 of their size (ν = 0.2 makes the viscous force the larger part of acc, the
+# pressure gradient some 5 %), so a wrong term fails in the variant that holds it.
 TERMS = {
-    "pressure": {},
-    "central viscous, k, G{1}, δ-SPH": {"nu": 0.2, "k": 0.6, "grad_c": True, "delta": True},
+    "pressure, k = 1": {},
     "Morris viscous, stress, Lennard-Jones": {"nu": 0.2, "morris": True, "stress": True,
                                               "D": 10.0},
-    "mirror, walls in the pressure, stress": {"nu": 0.2, "mirror": True, "wip": True,
-                                              "stress": True},
 }
 ALL = {"nu": 0.2, "k": 0.6, "D": 10.0, "delta": True, "grad_c": True, "stress": True,
        "wip": True, "mirror": True}
@@ -119,7 +119,7 @@ def _all_terms(walled):
 def test_each_term_equals_the_gather(term):
     """2D, walls and a periodic axis, unequal masses: the terms of each group (with the
     pressure force and the density rate, which every sweep computes), blocks of 37 rows
-    and of the default size."""
+    and of the default size (one compiled variant: the block size is an argument)."""
     c = _config(2, walled=True, uniform=False)
     for block in (37, BLOCK[2]):
         _agree(c, block, **TERMS[term])
@@ -128,6 +128,8 @@ def test_each_term_equals_the_gather(term):
 @pytest.mark.parametrize("dim,walled,uniform", [(2, False, True), (2, True, False),
                                                 (3, False, False), (3, True, True)])
 def test_every_term_at_once_equals_the_gather(dim, walled, uniform):
+    """Central viscous force, k ≠ 1, G{1}, δ-SPH, stress (and with walls: Lennard-Jones,
+    the walls in the pressure, the mirror velocity) all on."""
     c = _config(dim, walled=walled, uniform=uniform, seed=dim)
     _agree(c, 37, **_all_terms(walled))
 
