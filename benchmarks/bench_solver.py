@@ -45,6 +45,19 @@ HERE = Path(__file__).resolve().parent
 
 CHILD = r"""
 import json, resource, sys, time
+
+
+def peak_rss():
+    # this process's peak resident memory: VmHWM (Linux; its own, new at exec) — not
+    # ru_maxrss, which Linux carries over an exec from the parent that started it
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 import numba
 from sphsim.threads import ThreadTuner
 auto = sys.argv[3] == "auto"
@@ -56,7 +69,7 @@ import numpy as np
 from sphsim.integrators import StormerVerlet
 from sphsim.neighbors import find_neighbors
 kind, n = sys.argv[1], int(sys.argv[2])
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # interpreter + libraries
+base = peak_rss()  # interpreter + libraries
 t0 = time.perf_counter()
 sys.path.insert(0, sys.argv[6])
 from workloads import build
@@ -91,7 +104,7 @@ secs = sum(block)
 med = sorted(block)[nblock // 2]
 # the solver's peak, read before the list of pairs inside the support below (a second
 # neighbour list, the benchmark's own, not the solver's)
-rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+rss = peak_rss()
 inside = find_neighbors(st.x, model.kernel.radius(model.h), model.box)
 pairs = (inside.n_pairs - st.n) * st.n_fluid / st.n
 print(json.dumps(dict(case=kind, dim=st.dim, n=st.n, n_fluid=st.n_fluid, listed=model.neighbors.n_pairs / st.n,

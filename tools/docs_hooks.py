@@ -254,6 +254,13 @@ def _fmt(v, spec):
     return "—" if v is None else format(v, spec)
 
 
+def _per_particle(r: dict) -> str:
+    """Peak memory above the interpreter's, per particle; "—" where the record cannot give it
+    (a child's ru_maxrss that carried its parent's peak over the exec reads as no growth)."""
+    b = (r["rss"] - r["base"]) / r["n"]
+    return f"{b:.0f}" if b > 0 else "—"
+
+
 def performance_markdown() -> str:
     if not BENCH.exists():
         return ("No benchmark record is stored in this checkout: `make bench` writes "
@@ -290,7 +297,7 @@ def performance_markdown() -> str:
             spread = "—" if r.get("spread") is None else f"{100 * r['spread']:.0f} %"
             out.append(f"| {r['case']} | {r['dim']} | {r['n']:,} | {r['steps']} | {r['secs']:.2f} | "
                        f"{r['setup']:.1f} | {r['pss'] / 1e6:.3f} | {r['pairs'] / 1e6:.1f} | "
-                       f"{(r['rss'] - r['base']) / r['n']:.0f} | {r['threads']} | {spread} |")
+                       f"{_per_particle(r)} | {r['threads']} | {spread} |")
         out.append("")
     prof = (b.get("bench_profile") or {}).get("result")
     if prof:
@@ -391,14 +398,14 @@ def _roofline(b: dict) -> list[str]:
             "random-gather rate within L1 |",
             f"| memory | under 10 bytes (the list and the fields stream through once a sweep) "
             f"| {10 / mach['triad']:.1f} ns at {mach['triad']:.1f} GB/s |", "",
-            f"Even added up, the limits come to {flop + root + loads:.1f} ns, "
-            f"{per / (flop + root + loads):.1f} × less than an entry takes"
-            + (". The sweeps are then bound by neither the arithmetic nor the memory but by "
-               "the latency of each entry's chain — the index, the neighbour's position, the "
-               "distance, its square root, the kernel's polynomial, the products and the sums "
-               "— of which the core keeps only a few in flight (see [where the time goes]"
-               "(#where-a-steps-time-goes))." if per > 2 * (flop + root + loads) else
-               ": the sweeps run close to what the core's units allow."), ""]
+            f"Added up, these come to {flop + root + loads:.1f} ns, and an entry takes "
+            f"{per / (flop + root + loads):.1f} × that; the largest part is "
+            + max([(flop, "the arithmetic"), (root, "the square root and division"),
+                   (loads, "the loads of the neighbour's fields")])[1]
+            + (". The sweeps run well above the sum of the limits: the latency of each "
+               "entry's dependent chain (index, position, distance, square root, kernel "
+               "polynomial, products, sums) is not hidden." if per > 2 * (flop + root + loads)
+               else ": the sweeps run near what this core allows."), ""]
 
 
 def _peer_markdown() -> list[str]:
