@@ -125,8 +125,12 @@ def test_each_term_equals_the_gather(term):
         _agree(c, block, **TERMS[term])
 
 
-@pytest.mark.parametrize("dim,walled,uniform", [(2, False, True), (2, True, False),
-                                                (3, False, False), (3, True, True)])
+# 2D with walls and unequal masses, 3D fully periodic with unequal masses (shared with the
+# momentum test), 3D with walls and one mass: each compiled variant costs tens of seconds,
+# and a 2D fully periodic one adds no term (the periodic image is exercised in 3D on every
+# axis; one mass in 3D here, in 2D by the pair test below and the model test).
+@pytest.mark.parametrize("dim,walled,uniform", [(2, True, False), (3, False, False),
+                                                (3, True, True)])
 def test_every_term_at_once_equals_the_gather(dim, walled, uniform):
     """Central viscous force, k ≠ 1, G{1}, δ-SPH, stress (and with walls: Lennard-Jones,
     the walls in the pressure, the mirror velocity) all on."""
@@ -177,7 +181,7 @@ def test_one_and_two_threads_give_the_same_bits():
         assert np.array_equal(a, b)
 
 
-@pytest.mark.parametrize("dim,uniform", [(2, True), (3, False)])
+@pytest.mark.parametrize("dim,uniform", [(3, False)])
 def test_momentum_in_a_periodic_box(dim, uniform):
     """Σ m_a a_a = 0 to the round-off of the sums (pressure, viscous force and stress: all
     antisymmetric in (a, b)), on both sweeps."""

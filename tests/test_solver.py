@@ -106,11 +106,11 @@ def test_integrator_is_second_order(k):
 
 
 # The gather at every k and mass; the pair-once sweep (equal to the gather at round-off for
-# every term, k and mass: tests/test_pair_once.py) at k = 1 with one mass and at k ≠ 1 with
-# unequal masses, the two compile-time forms of each of its variants.
+# every term, k and mass: tests/test_pair_once.py) at k ≠ 1 with unequal masses, the form
+# with every factor present.
 @pytest.mark.parametrize("k,uniform,sweep", [
     (k, u, "gather") for k in (1.0, 0.5, 2.0) for u in (False, True)] + [
-    (1.0, True, "pair_once"), (2.0, False, "pair_once")])
+    (2.0, False, "pair_once")])
 def test_fused_sweep_equals_operator_library(k, uniform, sweep):
     from sphsim import forces, paironce
     variants = (forces if sweep == "gather" else paironce)._VARIANTS
