@@ -87,6 +87,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from vs_pysph import _ints  # noqa: E402  (comma-separated positive integers)
 from splash_setup import (STAMP, Failure, t_unit, check_env, install, run_splash,  # noqa: E402
                           scene, splash_dt)
 
@@ -335,16 +336,6 @@ def table(a, rows: list[dict]) -> list[dict]:
                       f"{s['psteps'] / sp['psteps']:.2f}, pairs/s {s['pairs'] / sp['pairs']:.2f}, "
                       f"wall s per sim s {s['wall_per_sim'] / sp['wall_per_sim']:.2f}")
     return summary
-
-
-def _ints(text: str) -> list[int]:
-    try:
-        out = [int(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}")
-    if not out or min(out) < 1:
-        raise argparse.ArgumentTypeError(f"expected positive integers, got {text!r}")
-    return out
 
 
 def _floats(text: str) -> list[float]:
