@@ -21,6 +21,9 @@ import sysconfig
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from vs_pysph import Failure as PeerFailure, pip_install  # noqa: E402
+
 HERE = Path(__file__).resolve().parent
 ENV = HERE / "splash-env"
 ENV_PY = ENV / "bin" / "python"
@@ -62,14 +65,10 @@ def _splash_env(threads: int) -> dict:
 
 
 def _pip(*args: str) -> None:
-    cmd = ["nice", "-n", "10", str(ENV_PY), "-m", "pip", "install", "--prefer-binary", *args]
-    with open(LOG, "a") as log:
-        log.write("$ " + " ".join(cmd) + "\n")
-        log.flush()
-        p = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT)
-    if p.returncode != 0:
-        raise Failure(f"SPlisHSPlasH install failed at `pip install {' '.join(args)}` "
-                      f"(log: {LOG})")
+    try:
+        pip_install(ENV_PY, LOG, "SPlisHSPlasH", *args)
+    except PeerFailure as e:      # this module's Failure, which its callers catch
+        raise Failure(str(e)) from None
 
 
 def _python311() -> str:

@@ -101,15 +101,22 @@ class Failure(Exception):
     """A one-line reason; main prints it and exits 1."""
 
 
-def _pip(*args: str) -> None:
-    cmd = ["nice", "-n", "10", str(ENV_PY), "-m", "pip", "install", "--prefer-binary", *args]
-    with open(LOG, "a") as log:
+def pip_install(python: Path, log_path: Path, what: str, *args: str) -> None:
+    """``python -m pip install --prefer-binary ARGS`` under ``nice``, its output appended to
+    ``log_path``; a failure is one line naming ``what`` was being installed. (The peers'
+    environments, PySPH's here and SPlisHSPlasH's in splash_setup.py, are made with it.)"""
+    cmd = ["nice", "-n", "10", str(python), "-m", "pip", "install", "--prefer-binary", *args]
+    with open(log_path, "a") as log:
         log.write("$ " + " ".join(cmd) + "\n")
         log.flush()
         p = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT)
     if p.returncode != 0:
-        raise Failure(f"PySPH install failed at `pip install {' '.join(args)}` "
-                      f"(log: {LOG})")
+        raise Failure(f"{what} install failed at `pip install {' '.join(args)}` "
+                      f"(log: {log_path})")
+
+
+def _pip(*args: str) -> None:
+    pip_install(ENV_PY, LOG, "PySPH", *args)
 
 
 def install() -> float:
