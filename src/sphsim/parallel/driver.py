@@ -41,7 +41,7 @@ from ..io import (OutputError, ResultWriter, read_checkpoint, write_checkpoint,
 from ..monitors import HealthCheck, scan
 from ..probes import ProbeSet
 from ..case import find
-from ..simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter, Simulation
+from ..simulation import EverySteps, EveryWall, ProgressPrinter, Simulation
 from . import world
 from .domain import CORE, FRAME_FIELDS, Domain
 from .model import DistributedVerlet, distribute
@@ -108,17 +108,26 @@ class DistributedHealth:
 
     def restore(self, sim) -> bool:
         """Put the last good state back into the local state and synchronise its pressures
-        and wall states, as one process does before writing it: possible while the layout
-        is the one it was kept in (no neighbour-list rebuild since, so that the list is the
-        one one process keeps too). False otherwise: it is then written as kept."""
+        and wall states, as one process does before writing it. While the layout is the one
+        it was kept in, the kept values go back into their rows; after a neighbour-list
+        rebuild they are laid out again — the kept owned particles migrated to the present
+        owners and their halo rebuilt, at the positions of the list they were kept with (a
+        neighbour row is ordered by single-process row and a skin pair adds an exact zero,
+        so any valid list gives one process's sums bit for bit). False if nothing was kept."""
         dom, snap, st = self.dom, self.last_good, sim.state
-        if snap is None or self._layout is not dom.row:
+        if snap is None:
             return False
-        for pack, at in ((snap["f"], np.arange(dom.nof)),
-                         (snap["w"], dom.nfl + np.arange(dom.now))):
-            for k, v in pack.items():
-                if k != "row":
-                    (getattr(st, k) if k in CORE else st.extra[k])[at] = v
+        if self._layout is dom.row:
+            for pack, at in ((snap["f"], np.arange(dom.nof)),
+                             (snap["w"], dom.nfl + np.arange(dom.now))):
+                for k, v in pack.items():
+                    if k != "row":
+                        (getattr(st, k) if k in CORE else st.extra[k])[at] = v
+        else:
+            dom._assemble(snap["f"], None, snap["w"], None)
+            sim.model.neighbors = dom.rebuild()
+            sim.model._fresh = True
+            self._layout = dom.row
         st.time, st.step = snap["time"], snap["step"]
         sim.integrator._place_solids(st, st.time)     # (the halo walls of moving solids)
         sim.model.moved()
@@ -383,7 +392,7 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
         g = dom.gather(snap)
         _collective(comm, lambda: write_checkpoint(out, g, meta=meta))
 
-    sim.add_writer(write_frame, EveryTime(setup.output_interval))
+    sim.add_writer(write_frame, setup.output_schedule())
     sim._last_written_step = writer.last_step if root else None
     sim._last_written_step = comm.bcast(sim._last_written_step, root=0)
     probes = None
