@@ -66,6 +66,38 @@ def test_validation_writes_centrelines_and_plot(coarse_run, capsys):
     assert c["u_line"][-1] > c["fluid_only"]["u_line"][-1]
 
 
+def test_frames_are_dense_over_the_averaging_window(coarse_run):
+    # every 0.5 s before the last second, every 0.01 s within it (average_interval): the
+    # validation's time mean then resolves the acoustic oscillation instead of aliasing it
+    res = open_result(coarse_run)
+    t = np.asarray(res.times)
+    dt = 4.0 / res.attrs["run"]["steps"]   # a frame is written at the first step past its time
+    coarse = t[t < 3.0 - 0.005]
+    assert np.all(np.abs(np.diff(coarse) - 0.5) <= dt + 1e-12), coarse
+    w = cavity.window_frames(res)
+    tw = t[w]
+    assert abs(tw[0] - 3.0) <= dt and abs(tw[-1] - 4.0) <= dt, (tw[0], tw[-1])
+    assert len(w) == 101
+    assert np.all(np.abs(np.diff(tw) - 0.01) <= dt + 1e-12)
+    # with average_interval = 0 the run keeps output_interval alone
+    assert cavity.final_output({"average_interval": 0.0, "average_window": 1.0,
+                                "output_interval": 0.5}) is None
+
+
+def test_every_time_with_a_fine_window_counts_both_schedules():
+    from types import SimpleNamespace
+    from sphsim.simulation import EveryTime
+    sched = EveryTime(0.5, fine=(3.0, 0.1))
+    sim = SimpleNamespace(state=SimpleNamespace(time=0.0))
+    sched.start(sim)
+    due = []
+    for i in range(1, 4001):   # steps of 1 ms to t = 4
+        sim.state.time = i * 1e-3
+        if sched.due(sim):
+            due.append(round(sim.state.time, 6))
+    assert due == [0.5, 1.0, 1.5, 2.0, 2.5] + [round(3.0 + 0.1 * k, 6) for k in range(11)]
+
+
 class _Sim:
     def __init__(self, t, ke):
         from types import SimpleNamespace

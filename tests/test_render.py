@@ -24,10 +24,10 @@ WALL = (184, 184, 184)       # plotting.WALL_GREY (0.72) as 8-bit RGB
 
 @pytest.fixture(scope="module")
 def cavity(tmp_path_factory):
-    """A 12 × 12 cavity, 20 steps, a frame every 0.01 s: 7 frames, the fluid at rest in the
-    first and moving under the lid in the last."""
+    """A 12 × 12 cavity, 14 steps (0.06 s), a frame every 0.01 s: 7 frames, the fluid at
+    rest in the first and moving under the lid in the last."""
     d = tmp_path_factory.mktemp("render") / "cavity"
-    run_case("cavity", d, overrides={"nx": 12, "output_interval": 0.01}, steps=20,
+    run_case("cavity", d, overrides={"nx": 12, "output_interval": 0.01}, steps=14,
              progress=False)
     assert open_result(d).n_frames == 7
     return d
@@ -87,6 +87,25 @@ def test_format_from_the_output_name(cavity, tmp_path):
     assert out == tmp_path / "noext" and Image.open(out).format == "PNG"
     with pytest.raises(OutputError, match="cannot write"):
         render(cavity, out=tmp_path / "noext" / "a.gif", progress=False)   # under a file
+
+
+def test_denser_final_frames_are_not_drawn():
+    # a run written every 0.1 s, and every 0.01 s over its last second (the cavity's
+    # validation window), steps of 0.003 s: the animation keeps the 0.1 s pace
+    from types import SimpleNamespace
+    from sphsim.render import regular_frames
+    steps = np.arange(0, 3.0 + 1e-9, 0.003)
+    times, k, kf = [0.0], 0, 0
+    for t in steps[1:]:
+        nk, nkf = math.floor(t / 0.1 + 1e-9), math.floor(t / 0.01 + 1e-9)
+        if nk > k or (t >= 2.0 - 1e-9 and nkf > kf):
+            times.append(t)
+        k, kf = nk, nkf
+    res = SimpleNamespace(times=times, attrs={"config": {"output_interval": 0.1}})
+    keep = regular_frames(res)
+    tk = np.asarray(times)[keep]
+    assert len(times) > 120 and len(keep) == 31          # t = 0, 0.1, …, 3.0
+    assert np.all(np.abs(np.diff(tk) - 0.1) < 0.0031) and keep[-1] == len(times) - 1
 
 
 def test_png_strip_of_chosen_frames(cavity):

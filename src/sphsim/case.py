@@ -73,7 +73,9 @@ class Setup:
     ``derived``: the derived parameters, and under ``"auto"`` how each automatic default
     was derived (printed at start-up); ``max_density_deviation``: the case's bound on
     |ρ/ρ0 − 1| for the health check (:mod:`sphsim.monitors`); ``device`` and ``precision``:
-    where the run steps unless the command line says (``cpu`` / ``cuda``, :mod:`sphsim.gpu`)."""
+    where the run steps unless the command line says (``cpu`` / ``cuda``, :mod:`sphsim.gpu`);
+    ``final_output``: (window, interval), denser frames over the run's last window
+    (:meth:`output_schedule`)."""
 
     state: Any
     model: Any
@@ -94,6 +96,18 @@ class Setup:
     max_density_deviation: float = MAX_DENSITY_DEVIATION
     device: str = "cpu"
     precision: str = "float64"
+    final_output: tuple | None = None
+
+    def output_schedule(self):
+        """When frames are written: every ``output_interval`` of simulated time, and with
+        ``final_output = (window, interval)`` every ``interval`` over the last ``window``
+        before ``t_end`` as well (where a validation averages over that window)."""
+        from .simulation import EveryTime
+        fine = None
+        if self.final_output is not None:
+            window, every = self.final_output
+            fine = (self.t_end - window, every)
+        return EveryTime(self.output_interval, fine=fine)
 
     def density_bound(self, requested: float | None = None) -> float:
         """The density deviation |ρ/ρ0 − 1| past which the health check stops the run: the

@@ -130,16 +130,35 @@ def _wall_spacing(result) -> float:
     return float(getattr(model, "wall_spacing", 1.0)) * result.attrs["dx"]
 
 
-def _frame_indices(n: int, frames, every: int) -> list[int]:
+def regular_frames(result) -> list[int]:
+    """The frames on the run's ``output_interval`` (the first at or past each multiple, and
+    the last): a run may add denser frames over a final window for a validation's time
+    mean (:meth:`sphsim.case.Setup.output_schedule`), which an animation of every frame
+    would show in slow motion."""
+    t = np.asarray(result.times, dtype=float)
+    every = result.attrs.get("config", {}).get("output_interval")
+    if not every or t.size == 0:
+        return list(range(t.size))
+    k = np.floor(t / float(every) + 1e-9)
+    keep = [0] + [i for i in range(1, t.size) if k[i] > k[i - 1]]
+    if keep[-1] != t.size - 1:
+        keep.append(t.size - 1)
+    return keep
+
+
+def _frame_indices(regular: list[int], frames, every: int) -> list[int]:
+    """The result's frame indices to draw: every ``every``-th of ``regular``, or the listed
+    positions in it (negative from the end)."""
+    n = len(regular)
     if frames is None:
-        return list(range(0, n, every))
+        return regular[::every]
     out = []
     for i in frames:
         if not isinstance(i, (int, np.integer)) or isinstance(i, bool) or not -n <= i < n:
             raise ConfigError(f"frame {i!r} is not a frame index of this result "
                               f"({n} frames: 0 … {n - 1}, or negative from the end)")
-        if int(i) % n not in out:
-            out.append(int(i) % n)
+        if regular[int(i) % n] not in out:
+            out.append(regular[int(i) % n])
     if not out:
         raise ConfigError("--frames lists no frame")
     return out
@@ -168,9 +187,11 @@ def render(result_dir, *, field: str = "speed", out=None, fmt: str | None = None
            progress=True) -> Path:
     """Render the result in ``result_dir``; returns the path written.
 
-    An animation of every ``every``-th frame (``fmt`` "gif", the default, or "mp4"), or with
-    ``frames`` (indices, negative from the end, e.g. ``[0, n // 2, -1]``) or ``fmt="png"``
-    (then frames 0, n // 2, -1) a PNG with one panel per frame; ``fmt=None``: the format
+    The frames drawn are those on the run's output interval (:func:`regular_frames`),
+    numbered from 0. An animation of every ``every``-th of them (``fmt`` "gif", the
+    default, or "mp4"), or with ``frames`` (their numbers, negative from the end, e.g.
+    ``[0, n // 2, -1]``) or ``fmt="png"`` (then the first, middle and last) a PNG with
+    one panel per frame; ``fmt=None``: the format
     of ``out``'s suffix (.gif, .mp4, .png), else GIF, or PNG when ``frames`` is given. ``field``: a name in
     :data:`sphsim.plotting.FIELDS` or an alias. ``slice`` ("z=0.5") or ``projection`` pick
     the plane of a 3D run (default: the slice through the middle of the fluid in z).
@@ -186,9 +207,10 @@ def render(result_dir, *, field: str = "speed", out=None, fmt: str | None = None
     if result.n_frames == 0:
         raise ConfigError(f"the result in {result.path} has no frames to render")
     fld = pl.get_field(field, result.dim)
+    regular = regular_frames(result)
     if fmt == "png" and frames is None:
-        frames = [0, result.n_frames // 2, -1]
-    indices = _frame_indices(result.n_frames, frames, every)
+        frames = [0, len(regular) // 2, -1]
+    indices = _frame_indices(regular, frames, every)
     first = result.frame(indices[0])
     dx = float(result.attrs["dx"])
     view = pl.make_view(result.dim, dx, first, slice, projection)

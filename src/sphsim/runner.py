@@ -23,7 +23,7 @@ from .compilation import vector_setting
 from .config import ConfigError, load_toml
 from .io import OutputError, ResultWriter, read_checkpoint, write_checkpoint
 from .monitors import MAX_DENSITY_DEVIATION, HealthCheck, LeakCheck
-from .simulation import EverySteps, EveryTime, EveryWall, ProgressPrinter
+from .simulation import EverySteps, EveryWall, ProgressPrinter
 
 __all__ = ["RunControl", "configure", "check_case", "run_case", "resume_case",
            "derived_lines", "run_record", "source_revision", "MAX_STEPS"]
@@ -118,7 +118,9 @@ def check_case(case, *, config_file=None, overrides: dict | None = None) -> list
     return ([f"case {mod.name}: {mod.description}"] + ["  " + s for s in derived_lines(setup, cfg)]
             + [f"  t_end = {setup.t_end:g} s: {steps:.4g} steps; output every "
                f"{setup.output_interval:g} s ({setup.t_end / setup.output_interval:.4g} "
-               f"frames)"])
+               f"frames)" + ("" if setup.final_output is None else
+                             f", every {setup.final_output[1]:g} s over the last "
+                             f"{setup.final_output[0]:g} s")])
 
 
 def _checkpoint_meta(case, cfg, setup_dt, t_end, steps):
@@ -325,7 +327,7 @@ def _drive(mod, cfg, setup, writer, meta, out, steps, ctl: RunControl, *, fresh:
         sim.add_callback(LeakCheck(setup.solids, health),
                          EverySteps(max(ctl.check_every, 10)), "leak")
     sim.add_callback(health, EverySteps(ctl.check_every), "health")
-    sim.add_writer(lambda s: writer.write_frame(s.state), EveryTime(setup.output_interval))
+    sim.add_writer(lambda s: writer.write_frame(s.state), setup.output_schedule())
     sim._last_written_step = writer.last_step  # a resumed run does not rewrite its frame
     probes = None
     if setup.probes:

@@ -39,26 +39,40 @@ class EverySteps:
 
 
 class EveryTime:
-    """Due on the first step at or past each multiple of ``interval`` of simulated time."""
+    """Due on the first step at or past each multiple of ``interval`` of simulated time;
+    with ``fine = (t_from, fine_interval)``, also at each multiple of ``fine_interval``
+    from ``t_from`` on (a denser sampling of a final window that a time mean is taken
+    over, without the density elsewhere)."""
 
-    def __init__(self, interval: float):
+    def __init__(self, interval: float, *, fine: tuple[float, float] | None = None):
         self.interval = float(interval)
+        self.fine = None if fine is None else (float(fine[0]), float(fine[1]))
         self._last = None
+        self._last_fine = None
+
+    def _counts(self, time: float) -> tuple[int, int | None]:
+        k = math.floor(time / self.interval + 1e-9)
+        kf = None if self.fine is None else math.floor(time / self.fine[1] + 1e-9)
+        return k, kf
 
     def start(self, sim) -> None:
         """Count from the state the run starts at (t = 0, or a resumed run's time): the
         first multiple due is the next one after it."""
-        self._last = math.floor(sim.state.time / self.interval + 1e-9)
+        self._last, self._last_fine = self._counts(sim.state.time)
 
     def due(self, sim) -> bool:
-        k = math.floor(sim.state.time / self.interval + 1e-9)
+        t = sim.state.time
+        k, kf = self._counts(t)
         if self._last is None:
-            self._last = k
+            self._last, self._last_fine = k, kf
             return False
-        if k > self._last:
-            self._last = k
-            return True
-        return False
+        due = k > self._last
+        self._last = max(k, self._last)
+        if kf is not None:
+            if kf > self._last_fine and t >= self.fine[0] - 1e-9 * self.fine[1]:
+                due = True
+            self._last_fine = max(kf, self._last_fine)
+        return due
 
 
 class EveryWall:

@@ -30,6 +30,7 @@ its wobble averages out over the window.
 from __future__ import annotations
 
 import csv
+import math
 import sys
 from importlib import resources
 
@@ -70,6 +71,9 @@ PARAMS = common_params(nx=50, t_end=10.0, h_over_dx=1.5, output_interval=0.1,
     Param("average_window", 1.0, "float", "s",
           "validation: centrelines averaged over the frames of the last window of time",
           lo=0),
+    Param("average_interval", 0.01, "float", "s",
+          "validation: frames every this much simulated time within the last "
+          "average_window, beside output_interval (0: none; see window_frames)", lo=0),
 ]
 
 
@@ -189,7 +193,21 @@ def box_setup(cfg: dict, dim: int, *, reference=None, leak_check: bool = False) 
     return Setup(state=state, model=model, dt=dt, dt_limit=limit, t_end=cfg["t_end"],
                  derived=derived, reference=reference, domain=domain,
                  stop_criteria=[(crit, EveryTime(cfg["steady_window"] / 10))],
-                 motions=[lid_motion], **run_options(cfg))
+                 motions=[lid_motion], final_output=final_output(cfg), **run_options(cfg))
+
+
+def final_output(cfg: dict) -> tuple[float, float] | None:
+    """(window, interval) of the frames the validation averages over: every
+    ``average_interval`` in the last ``average_window``. The acoustic oscillation the
+    weakly compressible cavity keeps has periods from about 2L/c0 = 0.2 s (c0 = 10 U) down;
+    frames 0.1 s apart alias it into the mean (the Re = 100 score at nx = 50 moves by up to
+    30 % of itself with the frames' phase), frames 0.01 s apart resolve it (every
+    0.02 s gives the same score to 1 %)."""
+    every = float(cfg.get("average_interval") or 0.0)
+    window = float(cfg.get("average_window", 1.0))
+    if every <= 0 or window <= 0 or every >= float(cfg.get("output_interval") or math.inf):
+        return None
+    return window, every
 
 
 def centrelines(frames: list[dict], *, h: float, kernel: str, re: float, n_line: int = 101,
@@ -279,9 +297,11 @@ def window_frames(res, window: float | None = None) -> list[int]:
     if window is None:
         window = float(cfg.get("average_window", 1.0))
     t = np.asarray(res.times)
-    # a frame is written at the first step past its scheduled time: allow a tenth of the
-    # output interval so that the frame scheduled at t_end − window belongs to the window
-    slack = 0.1 * float(cfg.get("output_interval", 0.5))
+    # a frame is written at the first step past its scheduled time: allow part of the
+    # frame interval (a tenth of output_interval, half the denser average_interval, which
+    # is closer to a step) so that the frame scheduled at t_end − window belongs to it
+    fine = final_output(cfg)
+    slack = 0.5 * fine[1] if fine else 0.1 * float(cfg.get("output_interval", 0.5))
     # the end-of-run frame can follow the scheduled one by a step: one sample, not two
     return [i for i in range(res.n_frames) if t[i] >= t[-1] - window - slack
             and (i == res.n_frames - 1 or t[i + 1] - t[i] > slack)]
