@@ -6,12 +6,13 @@ against the converged solution.
 PySPH's transport-velocity cavity (nx = 50, Re = 100, t = 10) scores RMS 0.0075 / 0.0063 U
 against Ghia with PySPH's own post-processing. This runs
 the example unchanged (``pysph.examples.cavity``, its own h = dx quintic spline, c0 = 10 U,
-t = 10 or ``--tf``, output every 0.1 s: ``--pfreq`` = 0.1 s / its δt) through
+t = 10 or ``--tf``, output every 0.1 s: ``--pfreq`` = 0.1 s / its δt, and every 0.01 s
+over the last second, as sphsim's cavity: ``--final-pfreq``) through
 ``benchmarks/vs_pysph/pysph_cavity_frames.py`` in PySPH's environment
 (``benchmarks/pysph-env``, installed by ``benchmarks/vs_pysph.py`` on first use), and
 scores the frames of its last second with sphsim's estimator
 (:func:`sphsim.cases.cavity.centrelines`: J^γ over fluid and solid particles, each solid at
-its velocity, PySPH's quintic spline at PySPH's h; the 11 frames' mean) against Ghia's
+its velocity, PySPH's quintic spline at PySPH's h; the frames' mean) against Ghia's
 points and against the converged finite-difference solution at the same points
 (:func:`sphsim.cases.cavity.converged`), and with sphsim's primary score, the fluid
 particles alone against the converged solution
@@ -42,9 +43,11 @@ DRIVER = HERE / "vs_pysph" / "pysph_cavity_frames.py"
 def run(nx: int, re: float, tf: float, threads: int, tmp: Path) -> dict:
     dt = 0.25 * (1.0 / nx) / (10.0 + 1.0)          # the example's δt (acoustic, h = dx)
     pfreq = max(1, round(0.1 / dt))
+    final_pfreq = max(1, round(0.01 / dt))         # the last second densely, as sphsim's
     out = tmp / "frames.npz"
     cmd = [str(vs_pysph.ENV_PY), str(DRIVER), str(out), "--window", "1.0", "--nx", str(nx),
-           "--re", str(re), "--tf", str(tf), "--pfreq", str(pfreq), "-d", str(tmp / "run")]
+           "--re", str(re), "--tf", str(tf), "--pfreq", str(pfreq),
+           "--final-pfreq", str(final_pfreq), "-d", str(tmp / "run")]
     env = dict(os.environ)
     if threads > 1:
         cmd.append("--openmp")

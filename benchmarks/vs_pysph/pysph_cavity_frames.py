@@ -1,7 +1,8 @@
 """Run PySPH 1.0b2's own lid-driven cavity to its end and save its last frames' particles.
 
     benchmarks/pysph-env/bin/python benchmarks/vs_pysph/pysph_cavity_frames.py OUT.npz \
-        --window W [PySPH options, e.g. --nx 50 --re 100 --tf 10 --pfreq 220 --openmp]
+        --window W [--final-pfreq N] [PySPH options, e.g. --nx 50 --re 100 --tf 10
+        --pfreq 220 --openmp]
 
 Driven by ``benchmarks/vs_pysph_cavity_accuracy.py``. The example
 (``pysph.examples.cavity``: transport-velocity scheme, quintic spline, h = dx, c0 = 10 U)
@@ -9,7 +10,9 @@ runs unchanged with the options given; its post-processing is not run (it needs 
 which the PySPH environment does not have). OUT.npz gets, for every output frame in the last
 ``W`` of simulated time, the fluid and solid particles' ``x``, ``y``, ``u``, ``v``, ``m``,
 ``rho`` and ``kind`` (0 fluid, 1 solid) in ``frame<i>_<name>``, with ``t``, ``h``,
-``run_seconds``.
+``run_seconds``. ``--final-pfreq N``: over that last window, a frame every N steps instead
+of every ``--pfreq`` (a post-step callback sets the solver's print frequency), as sphsim's
+cavity writes its averaging window densely.
 """
 import sys
 import time
@@ -22,9 +25,25 @@ args = sys.argv[2:]
 k = args.index("--window")
 window = float(args[k + 1])
 del args[k:k + 2]
+final_pfreq = None
+if "--final-pfreq" in args:
+    k = args.index("--final-pfreq")
+    final_pfreq = int(args[k + 1])
+    del args[k:k + 2]
 app = LidDrivenCavity()
 t0 = time.perf_counter()
-app.run(args)
+app.setup(args)
+if final_pfreq:
+    t_from = float(app.solver.tf) - window
+
+
+    def densify(solver):
+        if solver.t >= t_from - 0.5 * solver.dt and solver.pfreq != final_pfreq:
+            solver.set_print_freq(final_pfreq)
+
+
+    app.solver.add_post_step_callback(densify)
+app.solve()
 secs = time.perf_counter() - t0
 frames = []
 for name in app.output_files:   # read as plain npz, as the dam-break driver does
