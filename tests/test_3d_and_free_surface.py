@@ -81,6 +81,12 @@ def test_dam_break_pipeline(tmp_path):
     assert Z[0] < 1.05 and np.all(np.diff(Z) > -0.05)  # the surge moves out, not back
     assert Z[-1] > 1.3  # by T ≈ 2 the front has left the column's foot
     assert stats["n_points"] >= 1 and np.isfinite(stats["rms_rel"])
+    assert stats["unhealthy"] is None          # density within the health check's bound
+    rows = dam_break.validate(out)
+    assert "deviates" not in rows[0]["value"]
+    # a run that went past the bound (validated with on_blowup = "warn") says so and fails
+    note = dam_break._unhealthy({"t": 0.0918, "max_dev": 0.5})
+    assert "from t = 0.0918 s" in note and "up to 50%" in note
 
 
 def _run(case, **over):

@@ -43,6 +43,7 @@ import numpy as np
 from ..config import ConfigError, Param
 from ..eos import Tait
 from ..model import WCSPH
+from ..monitors import MAX_DENSITY_DEVIATION
 from ..state import Kind, ParticleState
 from ..walls import box_walls, get_model, layers_for
 from . import (Setup, auto, check_kernel_range, choose_time_step, common_params, lattice,
@@ -266,18 +267,28 @@ def write_validation(out_dir, *, stream=None, T_max: float = 3.0) -> dict:
     cfg = res.attrs["config"]
     a, g = float(cfg["a"]), float(cfg["g"])
     dx = float(res.attrs["dx"])
-    T, Z, H = [], [], []
+    T, Z, H, dev = [], [], [], []
+    rho0 = float(cfg.get("rho0", 1000.0))
     for i in range(res.n_frames):
         f = res.frame(i)
         fl = f["kind"] == Kind.FLUID
         T.append(f["time"] * math.sqrt(2 * g / a))
         Z.append(front(f["position"][fl], dx) / a)
         H.append(column_height(f["position"][fl], dx) / (2 * a))
-    T, Z, H = np.array(T), np.array(Z), np.array(H)
+        dev.append(float(np.max(np.abs(f["density"][fl] / rho0 - 1.0))) if fl.any() else 0.0)
+    T, Z, H, dev = np.array(T), np.array(Z), np.array(H), np.array(dev)
     Tr, Zr = martin_moyce()
     out_stats = front_error(T, Z, T_max=T_max)
     out_stats["their_clock"] = on_their_clock(T, Z)
     out_stats["height"] = column_height_error(T / math.sqrt(2.0), H)   # τ = t √(g/a)
+    # a run validated with on_blowup = "warn" goes on past the health check's bound: say
+    # from when its state is one that check would have stopped (the front is then not
+    # the fluid's any more, if it has come apart)
+    bad = np.nonzero(~(dev <= MAX_DENSITY_DEVIATION))[0]
+    out_stats["unhealthy"] = (None if bad.size == 0 else
+                              {"t": float(res.frame(int(bad[0]))["time"]),
+                               "max_dev": float(np.nanmax(dev)) if np.isfinite(dev).any()
+                               else math.inf})
     with open(out / "front.csv", "w") as fcsv:
         fcsv.write("# dam break surge front, Z = largest x of the connected fluid; "
                    "T = t sqrt(2g/a); H = water height at the left wall / (2a)\n"
@@ -337,14 +348,25 @@ def validate(result_dir, *, stream=None) -> list[dict]:
              "metric": f"front Z/a vs Table 2, {T_SCORED[0]} ≤ T ≤ {T_SCORED[1]}, the run "
                        f"shifted to Z = {Z_NORM} at T = {T_NORM}: RMS (max) relative error "
                        "[shift; raw clock T ≤ 3: RMS (max); column height vs Table 6]",
-             "value": f"{tc['rms_rel']:.3f} ({tc['max_rel']:.3f}) [shift {tc['shift']:+.3f}; "
-                      f"{st['rms_rel']:.3f} ({st['max_rel']:.3f}); {hh['rms_rel']:.3f}]",
+             "value": (f"{tc['rms_rel']:.3f} ({tc['max_rel']:.3f}) [shift {tc['shift']:+.3f}; "
+                       f"{st['rms_rel']:.3f} ({st['max_rel']:.3f}); {hh['rms_rel']:.3f}]"
+                       if tc["rms_rel"] < 1.0 else "— (the fluid has come apart)")
+                      + _unhealthy(st["unhealthy"]),
              "target": "≤ 0.03 (max ≤ 0.05)",
-             "pass": bool(tc["rms_rel"] <= 0.03 and tc["max_rel"] <= 0.05),
+             "pass": bool(tc["rms_rel"] <= 0.03 and tc["max_rel"] <= 0.05
+                          and st["unhealthy"] is None),
              "resolution": resolution,
              "figure": str(Path(Path(result_dir).name) / "dam_break_front.png")}]
     rows += _shift_convergence(Path(result_dir), cfg, tc["shift"])
     return rows
+
+
+def _unhealthy(u) -> str:
+    if u is None:
+        return ""
+    return (f"; from t = {u['t']:.3g} s the fluid's density deviates by more than "
+            f"{MAX_DENSITY_DEVIATION:.0%} (up to {u['max_dev']:.0%}), where the health check "
+            "stops a run by default")
 
 
 def _shift_convergence(result_dir, cfg, shift) -> list[dict]:
