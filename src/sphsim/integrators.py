@@ -28,24 +28,16 @@ mid-step positions of the force sweep, moves the second half drift of a step and
 of the next (carried in ``state.extra['u_shift']``), so each half drift's density rate is
 that of the velocity it drifts with.
 
-Time-step limits (after Morris, Fox & Zhu 1997):
+Time-step limits (Morris, Fox & Zhu 1997; as PySPH uses them):
 
-    acoustic   δt ≤ 0.375 h / (c0 + |u|max)
+    acoustic   δt ≤ 0.25 h / (c0 + |u|max)
     viscous    δt ≤ 0.125 h² / (3 s ν)
     body force δt ≤ 0.25 √(h / |a|max)
     wall       δt ≤ 0.5 / ω = 0.5 r0 / √(8 D)   (Lennard-Jones walls, §2)
 
-The acoustic factor is 1.5 × Morris's (and PySPH's) 0.25: the largest at which the
-validations keep their accuracy, measured (``tools/timestep_study.py``, docs/howto/
-resolution.md). At 1.5 × 0.25 the cavity's primary score and the Taylor–Green decay rate
-stay within their run-to-run noise and the dam-break front improves; at 2 × 0.25 the Re = 100
-cavity's v error grows by a third; the scheme itself stays stable to about 5 × 0.25 (the
-k-family study).
-
 The wall limit resolves the small oscillation of a particle in the Lennard-Jones well
 (ω² = 8 D / r0² for n1 = 12, n2 = 4) with ω δt ≤ ½. With the default D = ½ (c0 r0 / h)² it
-is 0.25 h / c0, about two thirds of the acoustic limit, and binds: runs with Lennard-Jones
-walls step at 0.25 h / c0.
+equals the acoustic limit 0.25 h / c0; it only binds for a stiffer D set by hand.
 
 The viscous limit is Morris's 0.125 h²/ν divided by 3 s: the 2(d+2) dissipative force tends
 to μ(∇²u + 2∇(∇·u)), so longitudinal (compressive) modes diffuse with 3ν, not ν, and s is
@@ -64,7 +56,7 @@ from .threads import streaming_parallel
 __all__ = ["CFL_ACOUSTIC", "CFL_VISCOUS", "CFL_FORCE", "CFL_WALL", "time_step_limits",
            "stable_time_step", "StormerVerlet"]
 
-CFL_ACOUSTIC = 0.375
+CFL_ACOUSTIC = 0.25
 CFL_VISCOUS = 0.125
 CFL_FORCE = 0.25
 CFL_WALL = 0.5

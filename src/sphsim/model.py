@@ -98,7 +98,7 @@ class WCSPH:
     wall : a wall model name or instance (:mod:`sphsim.walls`).
     lj_D, lj_r0 : Lennard-Jones strength (velocity²) and range; None = the defaults
         r0 = wall spacing and D = ½ (c0 r0 / h)², the stiffest wall whose small oscillations
-        (ω² = 8 D / r0²) are resolved by the step 0.25 h/c0 with ω δt ≤ ½; D = 0
+        (ω² = 8 D / r0²) are resolved by the acoustic step 0.25 h/c0 with ω δt ≤ ½; D = 0
         switches it off. Only used if the wall model uses LJ (or lj_D is given).
     viscosity_correction : None, or an arrangement of
         :func:`~sphsim.forces.viscous_lattice_factor` ("lattice", "rows", "isotropic"): the
