@@ -148,8 +148,8 @@ PEERS = [
     ("cavity_re100_nx100", "the same, nx = 100", "0.0034 / 0.0032 (0.006) {0.0043 / 0.0029}",
      "629 s, 2 threads", "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 100`"),
     ("cavity_re100", "the same example, nx = 50, t = 10, sphsim's primary score (its fluid "
-     "particles within 0.75 dx of each centreline, the frames of its last second, against "
-     "the converged solution: RMS u / v)", "0.0062 / 0.0065", "659 s, 1 thread",
+     "particles within 0.75 dx of each centreline, its 11 frames 0.1 s apart in the last "
+     "second, against the converged solution: RMS u / v)", "0.0062 / 0.0065", "659 s, 1 thread",
      "`python benchmarks/vs_pysph_time_to_solution.py` (its record: "
      "benchmarks/results/vs_pysph_time_to_solution.json, with nx = 20, 30, 40)"),
     ("dam_break_adami", "PySPH 1.0b2 `dam_break_2d` as shipped, scheme `aha` (Adami walls), "
