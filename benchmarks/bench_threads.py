@@ -20,7 +20,8 @@ the median says what two cores give when both are there.
 gather seconds per step over pair-once seconds (the pair-once list's builds included).
 
 Workloads (``benchmarks/workloads.py``): taylor_green 2D at 10^4 and 10^5 particles, the
-cavity (default configuration) at nx = 50 and 100, the 3D periodic box at 10^5. Each is
+cavity (default configuration) at nx = 50 and 100, the 3D periodic box at 10^5, the 3D dam
+break at nx = 30 (27,000 fluid and 86,778 wall particles). Each is
 warmed up on both counts first (compilation and the first neighbour lists excluded).
 """
 from __future__ import annotations
@@ -41,7 +42,8 @@ from workloads import build  # noqa: E402
 from sphsim.integrators import StormerVerlet  # noqa: E402
 from sphsim.threads import max_threads, set_threads  # noqa: E402
 
-DEFAULT = "taylor_green:10000,taylor_green:100000,cavity:50,cavity:100,box3d:100000"
+DEFAULT = ("taylor_green:10000,taylor_green:100000,cavity:50,cavity:100,box3d:100000,"
+           "dam_break3d:30")
 
 
 def _steal_seconds() -> float | None:

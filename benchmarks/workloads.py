@@ -5,6 +5,8 @@
 - ``taylor_green``: 2D periodic Taylor–Green, about n particles, h = 1.5 dx, Wendland C2
   (support radius 3 dx), no shifting;
 - ``cavity``: the lid-driven cavity in its default (most accurate) configuration, nx = n;
+- ``dam_break3d``: the 3D dam break in its default configuration, nx = n across the column
+  (three wall particles to each fluid one at nx = 30);
 - ``box3d``: a 3D periodic box of about n particles, random velocities (standard deviation
   0.1, c0 = 10),
   h = 1.5 dx.
@@ -29,6 +31,11 @@ def build(kind: str, n: int):
         s = mod.build(cfg)
         shift = Shifting(A=cfg["shifting"]) if cfg.get("shifting") else None
         return s.state, s.model, s.dt, shift
+    if kind == "dam_break3d":
+        from sphsim.runner import configure
+        mod, cfg = configure("dam_break3d", overrides={"nx": n})
+        s = mod.build(cfg)
+        return s.state, s.model, s.dt, s.shifting
     if kind == "box3d":
         from sphsim.cases import lattice
         from sphsim.eos import Tait
@@ -42,4 +49,4 @@ def build(kind: str, n: int):
         model = WCSPH(dim=3, h=1.5 * dx, dx=dx, eos=Tait(rho0=1, c0=10, xi=1, C=-1), nu=0.01,
                       box=[1, 1, 1], wall="lj")
         return st, model, 0.25 * 1.5 * dx / 11, None
-    raise ValueError(f"unknown workload {kind!r} (taylor_green, cavity, box3d)")
+    raise ValueError(f"unknown workload {kind!r} (taylor_green, cavity, dam_break3d, box3d)")

@@ -142,16 +142,14 @@ PEERS = [
     ("cavity_re1000", "the same, Re = 1000, nx = 50, t = 30", "0.055 / 0.051 (0.10)",
      "710 s, 2 threads", "PySPH's own post-processing of its output"),
     ("cavity_re100", "the same example, nx = 50, t = 10, scored as sphsim scores its own "
-     "(mean of the 11 frames of its last second, J^γ over fluid + solid) {against the "
-     "converged solution}", "0.0048 / 0.0028 (0.009) {0.0062 / 0.0062}", "85 s, 2 threads",
+     "(its frames every 0.01 s in the last second, 101; J^γ over fluid + solid against Ghia "
+     "{against the converged solution} [sphsim's primary score: its fluid particles within "
+     "0.75 dx of each centreline against the converged solution])",
+     "0.0062 / 0.0024 (0.011) {0.0077 / 0.0054} [0.0063 / 0.0056]",
+     "179 s, 2 threads, the dense output included (85 s with output every 0.1 s)",
      "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 50`"),
     ("cavity_re100_nx100", "the same, nx = 100", "0.0034 / 0.0032 (0.006) {0.0043 / 0.0029}",
      "629 s, 2 threads", "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 100`"),
-    ("cavity_re100", "the same example, nx = 50, t = 10, sphsim's primary score (its fluid "
-     "particles within 0.75 dx of each centreline, its 11 frames 0.1 s apart in the last "
-     "second, against the converged solution: RMS u / v)", "0.0062 / 0.0065", "659 s, 1 thread",
-     "`python benchmarks/vs_pysph_time_to_solution.py` (its record: "
-     "benchmarks/results/vs_pysph_time_to_solution.json, with nx = 20, 30, 40)"),
     ("dam_break_adami", "PySPH 1.0b2 `dam_break_2d` as shipped, scheme `aha` (Adami walls), "
      "dx = a/33; front = largest x [connected front]", "0.127 (0.171) [0.105 (0.128)]",
      "87 s, 1 thread", "`python benchmarks/vs_pysph_dam_break.py`"),
