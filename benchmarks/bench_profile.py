@@ -1,15 +1,16 @@
-"""Where a cavity step's time goes: neighbour search, the force and density sweeps, the wall
+"""Where a step's time goes: neighbour search, the force and density sweeps, the wall
 model, the rest of the integration (drifts, kick, shifting, pressure), and output.
 
-The cavity in its default (most accurate) configuration, stepped through the same
+The cavity in its default (most accurate) configuration (or ``--case``, any built-in case at
+its defaults but ``--nx``), stepped through the same
 :class:`~sphsim.simulation.Simulation` as ``sphsim run`` with a result writer on the case's
 output interval. Each part is timed by wrapping the function that does it; "integration" is
 the step's time minus the parts inside it. One thread by default (``--threads``); the
 model's sweep by default (``--sweep gather`` or ``pair_once``: :attr:`WCSPH.sweep`), with
 the pair-once list's builds shown apart (they happen inside the sweeps' time).
 
-    python benchmarks/bench_profile.py [--quick] [--nx 100] [--steps 2000] [--threads 1]
-                                       [--sweep pair_once]
+    python benchmarks/bench_profile.py [--quick] [--case cavity] [--nx 100] [--steps 2000]
+                                       [--threads 1] [--sweep pair_once]
 """
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ class _Timer:
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--case", default="cavity")
     ap.add_argument("--nx", type=int, default=100)
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--threads", type=int, default=1)
@@ -50,17 +52,15 @@ def main(argv=None):
     import numba
     numba.set_num_threads(a.threads)
     from sphsim import model as model_mod, walls
-    from sphsim.integrators import StormerVerlet
     from sphsim.io import ResultWriter
     from sphsim.runner import configure
-    from sphsim.shifting import Shifting
     from sphsim.simulation import EveryTime, Simulation
 
-    mod, cfg = configure("cavity", overrides={"nx": a.nx})
+    mod, cfg = configure(a.case, overrides={"nx": a.nx})
     s = mod.build(cfg)
     if a.sweep:
         s.model.sweep = a.sweep
-    integ = StormerVerlet(s.model, Shifting(A=cfg["shifting"]) if cfg["shifting"] else None)
+    integ = s.integrator()
     integ.initialize(s.state)
     integ.step(s.state, s.dt)          # compile everything before timing
     tm = _Timer()
@@ -71,12 +71,12 @@ def main(argv=None):
     tm.wrap(walls.AdamiWalls, "update", "wall model")
     tm.wrap(model_mod, "pair_once_list", "pair-once list builds (inside the sweeps)")
     with tempfile.TemporaryDirectory() as tmp:
-        writer = ResultWriter(Path(tmp) / "out", case="cavity", dim=2, dx=s.model.dx,
+        writer = ResultWriter(Path(tmp) / "out", case=a.case, dim=s.model.dim, dx=s.model.dx,
                               h=s.model.h, config=cfg, overwrite=True)
         tm.wrap(writer, "write_frame", "output")
         # output at the case's own interval, as a full run writes it
         steps = a.steps
-        interval = cfg["output_interval"]
+        interval = s.output_interval
         sim = Simulation(s.model, s.state, dt=s.dt, steps=s.state.step + steps,
                          integrator=integ, threads=a.threads)
         sim.add_writer(lambda q: writer.write_frame(q.state), EveryTime(interval))
@@ -89,7 +89,7 @@ def main(argv=None):
     parts["integration (drifts, kick, shifting, pressure)"] = sim.wall_time_stepping - inside
     parts["other (callbacks, sync)"] = total - sim.wall_time_stepping - parts.get("output", 0)
     n = s.state.n
-    print(f"cavity nx = {a.nx}: {n} particles ({s.state.n_fluid} fluid), {steps} steps, "
+    print(f"{a.case} nx = {a.nx}: {n} particles ({s.state.n_fluid} fluid), {steps} steps, "
           f"{a.threads} thread(s), {total:.2f} s, "
           f"{n * steps / sim.wall_time_stepping / 1e6:.2f} M particle-steps/s stepping, "
           f"{s.model.n_builds} neighbour builds, {s.model.traversal} sweep")

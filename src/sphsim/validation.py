@@ -148,8 +148,9 @@ PEERS = [
      "0.0062 / 0.0024 (0.011) {0.0077 / 0.0054} [0.0063 / 0.0056]",
      "179 s, 2 threads, the dense output included (85 s with output every 0.1 s)",
      "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 50`"),
-    ("cavity_re100_nx100", "the same, nx = 100", "0.0034 / 0.0032 (0.006) {0.0043 / 0.0029}",
-     "629 s, 2 threads", "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 100`"),
+    ("cavity_re100_nx100", "the same, nx = 100", "0.0025 / 0.0032 (0.006) {0.0036 / 0.0033} "
+     "[0.0033 / 0.0037]", "1,970 s, 2 threads, the dense output included",
+     "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 100`"),
     ("dam_break_adami", "PySPH 1.0b2 `dam_break_2d` as shipped, scheme `aha` (Adami walls), "
      "dx = a/33; front = largest x [connected front]", "0.127 (0.171) [0.105 (0.128)]",
      "87 s, 1 thread", "`python benchmarks/vs_pysph_dam_break.py`"),
