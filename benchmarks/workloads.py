@@ -24,16 +24,9 @@ def build(kind: str, n: int):
                                     "shifting": 0})
         s = case.build(cfg)
         return s.state, s.model, s.dt, None
-    if kind == "cavity":
+    if kind in ("cavity", "dam_break3d"):     # a built-in case at its defaults but nx
         from sphsim.runner import configure
-        from sphsim.shifting import Shifting
-        mod, cfg = configure("cavity", overrides={"nx": n})
-        s = mod.build(cfg)
-        shift = Shifting(A=cfg["shifting"]) if cfg.get("shifting") else None
-        return s.state, s.model, s.dt, shift
-    if kind == "dam_break3d":
-        from sphsim.runner import configure
-        mod, cfg = configure("dam_break3d", overrides={"nx": n})
+        mod, cfg = configure(kind, overrides={"nx": n})
         s = mod.build(cfg)
         return s.state, s.model, s.dt, s.shifting
     if kind == "box3d":
