@@ -14,7 +14,8 @@ from sphsim.io import open_result
 from sphsim.model import WCSPH
 from sphsim.runner import resume_case, run_case
 from sphsim.state import Kind, ParticleState
-from sphsim.walls import box_walls, layers_for
+from sphsim.forces import wall_state_sweep
+from sphsim.walls import box_walls, fluid_rows_of_walls, layers_for
 
 
 def _tank(nx=8):
@@ -83,6 +84,39 @@ def test_lj_wall_viscous_velocity_is_the_ghost_velocity():
     ghost = 2.0 * state.u[nf:][wet] - (w[wet] @ state.u[:nf]) / sw[wet, None]
     np.testing.assert_allclose(model._u_visc[nf:][wet], ghost, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(model._u_visc[nf:][~wet], state.u[nf:][~wet])
+
+
+def test_wall_rows_are_the_fluid_entries_of_the_list_and_give_the_same_wall_state():
+    state, model = _tank()
+    nf = state.n_fluid
+    state.x[:nf, 1] *= 0.9           # (some walls near the fluid, some far from it)
+    state.u[:nf] = np.random.default_rng(3).normal(size=(nf, 2))
+    state.p[:nf] = 1.0 + state.x[:nf, 1]
+    model.update_neighbors(state, force=True)
+    nl = model.neighbors
+    rows = fluid_rows_of_walls(nl, nf)
+    assert rows.offsets[nf] == 0     # fluid rows empty
+    for w in range(nf, state.n):
+        full = nl.indices[nl.offsets[w]:nl.offsets[w + 1]]
+        np.testing.assert_array_equal(rows.indices[rows.offsets[w]:rows.offsets[w + 1]],
+                                      full[full < nf])
+    assert rows.n_pairs == int((nl.indices[nl.offsets[nf]:] < nf).sum()) > 0
+    # the Adami wall state over either list: the same terms in the same order, bit for bit
+    e = model.eos
+    out = []
+    for lst in (nl, rows):
+        p, rho, uv = state.p.copy(), state.rho.copy(), np.zeros_like(state.u)
+        wall_state_sweep(state.x, state.u, rho, p, nf, lst.offsets, lst.indices, model.box,
+                         model.kernel.breaks, model.kernel.coefs, model.h, np.array([0, -1.0]),
+                         e.rho0, e.c0, e.xi, e.C, uv, p, rho)
+        out.append((p, rho, uv))
+    for a, b in zip(*out):
+        np.testing.assert_array_equal(a, b)
+    # into the arrays of the list it replaces: the same rows
+    before = (rows.offsets.copy(), rows.indices.copy())
+    again = fluid_rows_of_walls(nl, nf, reuse=rows)
+    np.testing.assert_array_equal(again.offsets, before[0])
+    np.testing.assert_array_equal(again.indices, before[1])
 
 
 def test_lj_cavity_nx20_runs_to_t2_without_a_health_stop(tmp_path):

@@ -20,11 +20,22 @@ warning says so once. Results depend on the vector width at round-off (the neigh
 are associated differently), so a run and its resume are bit for bit the same only when
 both are compiled the same way — as they are whenever sphsim is imported before any other
 Numba code is compiled (``sphsim run`` / ``resume`` always are).
+
+The on-disk cache (``cache=True``) is kept per source file: Numba checks the timestamp of
+the file that defines a function, not of the files whose functions it inlines or calls. A
+change to a kernel table's evaluation in :mod:`sphsim.kernels` would leave the sweeps of
+:mod:`sphsim.forces` loading the code compiled before it. So at import the package's
+sources are hashed, and when the hash differs from the one the cache was made with
+(``__pycache__/sphsim-sources``), the package's cached machine code is removed and compiled
+afresh (an installed release, whose sources do not change, compiles once). Where
+``NUMBA_CACHE_DIR`` moves the cache elsewhere, that cache is the user's to manage.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import warnings
+from pathlib import Path
 
 __all__ = ["vector_setting"]
 
@@ -66,4 +77,29 @@ def vector_setting() -> str:
     return ("512" if _state["applied"] else "default") + f" ({_state['reason']})"
 
 
+def _refresh_cache() -> None:
+    """Remove the package's cached machine code if its sources changed (module docstring)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    root = Path(__file__).resolve().parent
+    try:
+        sources = sorted(root.rglob("*.py"))
+        digest = hashlib.sha256()
+        for f in sources:
+            digest.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes())
+        stamp = root / "__pycache__" / "sphsim-sources"
+        new = digest.hexdigest()
+        if stamp.is_file() and stamp.read_text() == new:
+            return
+        for cached in [*root.rglob("__pycache__/*.nbi"), *root.rglob("__pycache__/*.nbc")]:
+            cached.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
+        tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}")
+        tmp.write_text(new)
+        os.replace(tmp, stamp)   # (atomic: a process started alongside reads one or the other)
+    except OSError:   # a read-only install: Numba keeps its cache elsewhere, if at all
+        pass
+
+
+_refresh_cache()
 _configure()

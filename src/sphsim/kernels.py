@@ -37,16 +37,29 @@ DEFAULT = "wendland_c2"
 
 @njit(cache=True, inline="always")
 def _eval_table(q, breaks, coefs):
-    """Piecewise polynomial at q: coefs[i] (ascending powers) on [breaks[i], breaks[i+1])."""
+    """Piecewise polynomial at q: coefs[i] (ascending powers) on [breaks[i], breaks[i+1]).
+
+    The piece is found first and evaluated after the search loop: written with the Horner
+    loop and a ``return`` inside the search loop, Numba's code takes 45-50 ns an evaluation
+    on the tables here (passed as arrays) against 6-7 ns in this form."""
     npiece = coefs.shape[0]
+    i = _piece(q, breaks, npiece)
+    if i == npiece:
+        return 0.0
     ncoef = coefs.shape[1]
-    for i in range(npiece):
-        if q < breaks[i + 1]:
-            v = coefs[i, ncoef - 1]
-            for j in range(ncoef - 2, -1, -1):
-                v = v * q + coefs[i, j]
-            return v
-    return 0.0
+    v = coefs[i, ncoef - 1]
+    for j in range(ncoef - 2, -1, -1):
+        v = v * q + coefs[i, j]
+    return v
+
+
+@njit(cache=True, inline="always")
+def _piece(q, breaks, npiece):
+    """The first piece i with q < breaks[i + 1]; npiece beyond the support (or for NaN)."""
+    i = 0
+    while i < npiece and not q < breaks[i + 1]:
+        i += 1
+    return i
 
 
 @njit(cache=True, inline="always")
@@ -69,10 +82,11 @@ def eval_fr(q, breaks, frcoefs):
     q = 0, where f'(0) = 0), ``frcoefs[i, 1:]`` the polynomial f'(q)/q − c/q in ascending
     powers. So w'(r)/r = eval_fr(r/h)/h^(d+2) costs no division where c = 0 (Wendland).
     """
-    for i in range(frcoefs.shape[0]):
-        if q < breaks[i + 1]:
-            return _fr_piece(q, frcoefs, i)
-    return 0.0
+    npiece = frcoefs.shape[0]
+    i = _piece(q, breaks, npiece)
+    if i == npiece:
+        return 0.0
+    return _fr_piece(q, frcoefs, i)
 
 
 @njit(cache=True, inline="always")

@@ -30,7 +30,7 @@ from .neighbors import NeighborList, find_neighbors, min_image, periodic_lengths
 from .paironce import BLOCK, pair_once_list
 from .state import ParticleState
 from .threads import streaming_parallel
-from .walls import WallModel, get_model
+from .walls import WallModel, fluid_rows_of_walls, get_model
 
 __all__ = ["WCSPH", "SWEEPS"]
 
@@ -207,6 +207,7 @@ class WCSPH:
         self.moving_walls = False   # set by the integrator when a solid changes position
         self._p_rho_k1 = self._u_visc = self._u_adv = None
         self._pair_once = self._pair_once_of = None
+        self._wall_rows = self._wall_rows_of = None
 
     # -- neighbours -----------------------------------------------------------------------
     def update_neighbors(self, state: ParticleState, force: bool = False) -> bool:
@@ -295,6 +296,16 @@ class WCSPH:
                                              BLOCK[self.dim], reuse=self._pair_once)
             self._pair_once_of = key
         return self._pair_once
+
+    def wall_rows(self, state) -> NeighborList:
+        """The wall particles' fluid neighbours (:func:`sphsim.walls.fluid_rows_of_walls`),
+        made once per list build: the rows the wall models gather over."""
+        nl = self.neighbors
+        key = (id(nl), self.n_builds, state.n_fluid)
+        if self._wall_rows_of != key:
+            self._wall_rows = fluid_rows_of_walls(nl, state.n_fluid, reuse=self._wall_rows)
+            self._wall_rows_of = key
+        return self._wall_rows
 
     def _mirror_geometry(self, state) -> MirrorGeometry | None:
         """Where the wall particles lie, for a mirror wall model (None for the others).

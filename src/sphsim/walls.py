@@ -74,11 +74,12 @@ from numba import njit, prange
 
 from .eos import tait_pressure
 from .forces import wall_fluid_gather, wall_state_sweep
+from .neighbors import NeighborList
 from .state import Kind, ParticleState
 
 __all__ = ["box_walls", "box_wall_geometry", "layers_for", "WallModel", "LJWalls",
            "AdamiWalls", "AdamiMirrorWalls", "MODELS", "get_model", "wall_fluid_sums",
-           "continuity_wall_state"]
+           "continuity_wall_state", "fluid_rows_of_walls"]
 
 
 def layers_for(support_radius: float, dxw: float) -> int:
@@ -160,6 +161,57 @@ class WallModel:
 
 
 @njit(cache=True, parallel=True)
+def _count_fluid(offsets, indices, n_fluid, counts):
+    for w in prange(n_fluid, offsets.shape[0] - 1):
+        c = 0
+        for j in range(offsets[w], offsets[w + 1]):
+            if indices[j] < n_fluid:
+                c += 1
+        counts[w] = c
+
+
+@njit(cache=True, parallel=True)
+def _fill_fluid(offsets, indices, n_fluid, out_offsets, out_indices):
+    for w in prange(n_fluid, offsets.shape[0] - 1):
+        k = out_offsets[w]
+        for j in range(offsets[w], offsets[w + 1]):
+            f = indices[j]
+            if f < n_fluid:
+                out_indices[k] = f
+                k += 1
+
+
+def fluid_rows_of_walls(nl: NeighborList, n_fluid: int,
+                        reuse: NeighborList | None = None) -> NeighborList:
+    """The wall rows of ``nl`` with their fluid neighbours only, in the list's order; the
+    fluid rows empty. The wall state (both models) sums over a wall particle's fluid
+    neighbours: in a tank most wall particles see no fluid and most of a wall row's
+    neighbours are walls, which the full rows would make every evaluation read and skip.
+    Made once per neighbour search (:meth:`sphsim.model.WCSPH.wall_rows`); the sums over
+    it equal those over ``nl`` bit for bit (same terms, same order). ``reuse``: a list this
+    one replaces (its arrays are overwritten where they fit)."""
+    n = nl.offsets.shape[0] - 1
+    if reuse is not None and reuse.offsets.shape == (n + 1,):
+        offsets = reuse.offsets
+    else:
+        offsets = np.empty(n + 1, dtype=nl.offsets.dtype)
+    counts = np.zeros(n + 1, dtype=nl.offsets.dtype)
+    _count_fluid(nl.offsets, nl.indices, n_fluid, counts[1:])
+    np.cumsum(counts, out=offsets)
+    total = int(offsets[-1])
+    buf = None
+    if reuse is not None:
+        buf = reuse.indices if reuse.indices.base is None else reuse.indices.base
+        if buf.shape[0] < total:
+            buf = None
+    if buf is None:   # room for 5 % more, so that the next lists can reuse it
+        buf = np.empty(total + total // 20 + 16, dtype=nl.indices.dtype)
+    indices = buf[:total]
+    _fill_fluid(nl.offsets, nl.indices, n_fluid, offsets, indices)
+    return NeighborList(offsets=offsets, indices=indices, radius=nl.radius, box=nl.box)
+
+
+@njit(cache=True, parallel=True)
 def wall_fluid_sums(x, u, m, n_fluid, offsets, indices, L, breaks, coefs, h, mass_sum,
                     u_visc):
     """For every wall particle w ≥ n_fluid, over its fluid neighbours f:
@@ -214,7 +266,7 @@ class LJWalls(WallModel):
         nf = state.n_fluid
         if state.n == nf:
             return
-        nl = model.neighbors
+        nl = model.wall_rows(state)
         mass_sum = np.empty(state.n - nf)
         wall_fluid_sums(state.x, state.u, state.m, nf, nl.offsets, nl.indices, model.box,
                         model.kernel.breaks, model.kernel.coefs, model.h, mass_sum, u_visc)
@@ -239,7 +291,7 @@ class AdamiWalls(WallModel):
     wall_spacing = 1.0
 
     def update(self, model, state: ParticleState, u_visc: np.ndarray) -> None:
-        nl = model.neighbors
+        nl = model.wall_rows(state)
         e = model.eos
         wall_state_sweep(state.x, state.u, state.rho, state.p, state.n_fluid, nl.offsets,
                          nl.indices, model.box, model.kernel.breaks, model.kernel.coefs,
