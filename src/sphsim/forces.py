@@ -489,6 +489,7 @@ def wall_state_sweep(x, u, rho, p, n_fluid, offsets, indices, L, breaks, coefs, 
     n = x.shape[0]
     hinv = 1.0 / h
     rmax2 = (breaks[breaks.shape[0] - 1] * h) ** 2
+    p_rest = tait_pressure(rho0, rho0, rho0 * c0 * c0, xi, C)   # (the dry walls', once)
     for w in prange(n_fluid, n):
         sw, sp, su0, su1, su2 = wall_fluid_gather(w, x, u, p, rho, g, n_fluid, offsets,
                                                   indices, L, breaks, coefs, hinv, rmax2)
@@ -500,7 +501,7 @@ def wall_state_sweep(x, u, rho, p, n_fluid, offsets, indices, L, breaks, coefs, 
             if x.shape[1] == 3:
                 u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
         else:
-            p_out[w] = tait_pressure(rho0, rho0, rho0 * c0 * c0, xi, C)
+            p_out[w] = p_rest
             rho_out[w] = rho0
             for c in range(x.shape[1]):
                 u_visc[w, c] = u[w, c]
