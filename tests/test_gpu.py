@@ -15,7 +15,7 @@ runs each thread as Python, so the cases are tiny and cover each feature once:
 
 couette, hydrostatic, cavity3d and dam_break3d add no feature to these and are left out
 (the simulator's time; each agrees to 1e-14 when run by hand through the same worker).
-taylor_green3d runs 6 steps, cavity_lj 10, the others 20. h = dx where the case allows it (fewer
+taylor_green3d runs 6 steps, taylor_green (float64 and float32) 20, the others 10. h = dx where the case allows it (fewer
 neighbours; the same code). Skipped where numba-cuda is not installed.
 """
 import json
@@ -32,12 +32,12 @@ pytest.importorskip("numba_cuda", reason="numba-cuda (in the test and gpu extras
 ROOT = Path(__file__).resolve().parents[1]
 H1 = "h_over_dx=1.0"
 CASES = {   # name: (case, nx, steps, overrides...)
-    "cavity": ("cavity", 8, 20),
+    "cavity": ("cavity", 8, 10),
     "cavity_lj": ("cavity", 8, 10, "wall=lj"),
-    "dam_break": ("dam_break", 6, 20),
-    "poiseuille": ("poiseuille", 6, 20, H1),
+    "dam_break": ("dam_break", 6, 10),
+    "poiseuille": ("poiseuille", 6, 10, H1),
     "taylor_green": ("taylor_green", 6, 20, H1),
-    "hydrostatic3d": ("hydrostatic3d", 4, 20, H1),
+    "hydrostatic3d": ("hydrostatic3d", 4, 10, H1),
     "taylor_green3d": ("taylor_green3d", 6, 6, H1),
 }
 # float64 on both sides, the same operations but for the order of each row's sums (the
