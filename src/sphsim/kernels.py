@@ -41,7 +41,7 @@ def _eval_table(q, breaks, coefs):
 
     The piece is found first and evaluated after the search loop: written with the Horner
     loop and a ``return`` inside the search loop, Numba's code takes 45-50 ns an evaluation
-    on the tables here (passed as arrays) against 6-7 ns in this form."""
+    on the tables here (passed as arrays) against 6–10 ns in this form."""
     npiece = coefs.shape[0]
     i = _piece(q, breaks, npiece)
     if i == npiece:

@@ -126,6 +126,7 @@ class DistributedHealth:
         else:
             dom._assemble(snap["f"], None, snap["w"], None)
             sim.model.neighbors = dom.rebuild()
+            sim.model.n_builds += 1   # (the lists made from it, the wall rows, are stale)
             sim.model._fresh = True
             self._layout = dom.row
         st.time, st.step = snap["time"], snap["step"]
