@@ -7,10 +7,12 @@ OUT    ?= out
 
 .PHONY: run test bench validate docs clean
 
+# --no-compile: no bytecode for every module of every dependency at install (half the
+# install's time here); Python writes it for the modules a run imports, as it imports them
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet --prefer-binary -e '.[test,mpi,mesh]'
+	$(PY) -m pip install --quiet --prefer-binary --no-compile -e '.[test,mpi,mesh]'
 	touch $(STAMP)
 
 # the flagship: lid-driven cavity, Re = 100, nx = 50 (about 20 s here), centrelines vs Ghia
