@@ -40,7 +40,7 @@ def _eval_table(q, breaks, coefs):
     """Piecewise polynomial at q: coefs[i] (ascending powers) on [breaks[i], breaks[i+1]).
 
     The piece is found first and evaluated after the search loop: written with the Horner
-    loop and a ``return`` inside the search loop, Numba's code takes 45-50 ns an evaluation
+    loop and a ``return`` inside the search loop, Numba's code takes 45–50 ns an evaluation
     on the tables here (passed as arrays) against 6–10 ns in this form."""
     npiece = coefs.shape[0]
     i = _piece(q, breaks, npiece)

@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit, prange
 
 __all__ = ["NeighborList", "find_neighbors", "cell_order", "brute_force_pairs", "wrap",
-           "periodic_lengths", "min_image"]
+           "periodic_lengths", "min_image", "reuse_indices"]
 
 
 def periodic_lengths(box, dim: int) -> np.ndarray:
@@ -407,16 +407,20 @@ def find_neighbors(x: np.ndarray, radius: float, box=None,
                  np.empty(0, np.int32), False, chunk)
     np.cumsum(offsets[1:], out=offsets[1:])
     n_pairs = int(offsets[-1])
-    buf = None
-    if reuse is not None:
-        buf = reuse.indices if reuse.indices.base is None else reuse.indices.base
-        if buf.dtype != np.int32 or buf.ndim != 1 or buf.shape[0] < n_pairs:
-            buf = None
-    if buf is None:   # room for 5 % more pairs, so that the next searches can reuse it
-        buf = np.empty(n_pairs + n_pairs // 20 + 16, dtype=np.int32)
-    indices = buf[:n_pairs]
+    indices = reuse_indices(None if reuse is None else reuse.indices, n_pairs, np.int32)
     _sweep_cells(xs, L, ncell, _SUB, r2, order, start, none, offsets, indices, True, chunk)
     return NeighborList(offsets=offsets, indices=indices, radius=float(radius), box=L)
+
+
+def reuse_indices(old: np.ndarray | None, n: int, dtype) -> np.ndarray:
+    """An index array of length n for a list being rebuilt: a view of ``old``'s buffer (the
+    list it replaces) where that holds n of ``dtype``, else a new buffer with room for 5 %
+    more, so that the next rebuilds can reuse it."""
+    if old is not None:
+        buf = old if old.base is None else old.base
+        if buf.dtype == dtype and buf.ndim == 1 and buf.shape[0] >= n:
+            return buf[:n]
+    return np.empty(n + n // 20 + 16, dtype=dtype)[:n]
 
 
 def cell_order(x: np.ndarray, radius: float, box=None) -> np.ndarray:

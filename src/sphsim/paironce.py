@@ -54,6 +54,7 @@ from numba import njit, prange
 
 from .forces import SweepSpec, _image
 from .kernels import eval_fr_select
+from .neighbors import reuse_indices
 from .pairs import (density_diffusion_pair, density_pair, mirror_factor, pressure_pair,
                     transport_stress_pair, viscous_morris_pair, viscous_pair, wall_pair)
 
@@ -127,14 +128,7 @@ def pair_once_list(offsets: np.ndarray, indices: np.ndarray, n_fluid: int, block
     _count_rows(offsets, indices, n_fluid, block, out_offsets[1:])
     np.cumsum(out_offsets[1:], out=out_offsets[1:])
     n = int(out_offsets[-1])
-    buf = None
-    if reuse is not None:
-        buf = reuse.indices if reuse.indices.base is None else reuse.indices.base
-        if buf.dtype != indices.dtype or buf.shape[0] < n:
-            buf = None
-    if buf is None:   # 5 % more room, for the next lists to reuse
-        buf = np.empty(n + n // 20 + 16, dtype=indices.dtype)
-    out = buf[:n]
+    out = reuse_indices(None if reuse is None else reuse.indices, n, indices.dtype)
     _fill_rows(offsets, indices, n_fluid, block, out_offsets, split, out)
     return PairOnceList(block=int(block), offsets=out_offsets, split=split, indices=out)
 

@@ -74,7 +74,7 @@ from numba import njit, prange
 
 from .eos import tait_pressure
 from .forces import wall_fluid_gather, wall_state_sweep
-from .neighbors import NeighborList
+from .neighbors import NeighborList, reuse_indices
 from .state import Kind, ParticleState
 
 __all__ = ["box_walls", "box_wall_geometry", "layers_for", "WallModel", "LJWalls",
@@ -199,14 +199,7 @@ def fluid_rows_of_walls(nl: NeighborList, n_fluid: int,
     _count_fluid(nl.offsets, nl.indices, n_fluid, counts[1:])
     np.cumsum(counts, out=offsets)
     total = int(offsets[-1])
-    buf = None
-    if reuse is not None:
-        buf = reuse.indices if reuse.indices.base is None else reuse.indices.base
-        if buf.shape[0] < total:
-            buf = None
-    if buf is None:   # room for 5 % more, so that the next lists can reuse it
-        buf = np.empty(total + total // 20 + 16, dtype=nl.indices.dtype)
-    indices = buf[:total]
+    indices = reuse_indices(None if reuse is None else reuse.indices, total, nl.indices.dtype)
     _fill_fluid(nl.offsets, nl.indices, n_fluid, offsets, indices)
     return NeighborList(offsets=offsets, indices=indices, radius=nl.radius, box=nl.box)
 
