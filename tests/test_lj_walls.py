@@ -15,6 +15,7 @@ from sphsim.model import WCSPH
 from sphsim.runner import resume_case, run_case
 from sphsim.state import Kind, ParticleState
 from sphsim.forces import wall_state_sweep
+from sphsim.neighbors import equal_work_ranges
 from sphsim.walls import box_walls, fluid_rows_of_walls, layers_for
 
 
@@ -106,7 +107,9 @@ def test_wall_rows_are_the_fluid_entries_of_the_list_and_give_the_same_wall_stat
     out = []
     for lst in (nl, rows):
         p, rho, uv = state.p.copy(), state.rho.copy(), np.zeros_like(state.u)
-        wall_state_sweep(state.x, state.u, rho, p, nf, lst.offsets, lst.indices, model.box,
+        tasks = equal_work_ranges(lst.offsets, nf, state.n, 5)   # (any ranges: the same bits)
+        wall_state_sweep(state.x, state.u, rho, p, nf, lst.offsets, lst.indices, tasks,
+                         model.box,
                          model.kernel.breaks, model.kernel.coefs, model.h, np.array([0, -1.0]),
                          e.rho0, e.c0, e.xi, e.C, uv, p, rho)
         out.append((p, rho, uv))

@@ -250,3 +250,20 @@ def test_far_flung_and_non_finite_positions():
         y[3] = bad
         nl = nb.find_neighbors(y, 0.2)
         assert nl.offsets[-1] >= len(y) - 1   # every finite particle still finds itself
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 64])
+def test_equal_work_ranges_cover_the_rows_in_order_with_equal_work(n):
+    """Contiguous ranges of rows lo … hi − 1 in order, each within one row's work of the
+    mean (a row's work: its entries plus one), however uneven the rows."""
+    rng = np.random.default_rng(n)
+    counts = rng.integers(0, 40, size=500) * (rng.random(500) < 0.3)   # mostly empty rows
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    lo, hi = 120, 500
+    b = nb.equal_work_ranges(offsets, lo, hi, n)
+    assert b.shape == (n + 1,) and b[0] == lo and b[-1] == hi and np.all(np.diff(b) >= 0)
+    work = np.concatenate([[0], np.cumsum(counts[lo:hi] + 1)])
+    per = work[b[1:] - lo] - work[b[:-1] - lo]
+    assert per.sum() == work[-1]
+    assert np.abs(per - work[-1] / n).max() <= counts[lo:hi].max() + 1
+    assert np.array_equal(nb.equal_work_ranges(offsets, 7, 7, n), np.full(n + 1, 7))

@@ -144,14 +144,39 @@ def test_list_holds_each_pair_once_within_a_block():
     c = _config(2, walled=True, uniform=True)
     full, once = _lists(c, 37)
     nf = c["n_fluid"]
+    bounds = once.bounds
+    assert bounds[0] == 0 and bounds[-1] == nf and (bounds.shape[0] - 1) % 2 == 0
+    assert np.all(np.diff(bounds) > 0)
+    block_of = np.repeat(np.arange(bounds.shape[0] - 1), np.diff(bounds))
     for a in range(nf):
-        lo, hi = a - a % 37, min(nf, a - a % 37 + 37)
+        lo, hi = bounds[block_of[a]], bounds[block_of[a] + 1]
         row = list(full.indices[full.offsets[a]:full.offsets[a + 1]])
         one = [b for b in row if not lo <= b < hi]
         two = [b for b in row if a < b < hi]
         assert list(once.indices[once.offsets[a]:once.split[a]]) == one
         assert list(once.indices[once.split[a]:once.offsets[a + 1]]) == two
     assert once.offsets[0] == 0 and once.offsets.shape == (nf + 1,)
+
+
+def test_blocks_and_row_ranges_share_the_work_evenly():
+    """The blocks: an even number, about ``block`` rows each, with fluid entries equal to
+    within one row's (each row counted as one entry more); the one-sided kernel's row ranges
+    likewise in one-sided entries."""
+    c = _config(2, walled=True, uniform=True)
+    full, once = _lists(c, 37)
+    nf = c["n_fluid"]
+    fluid = np.array([(full.indices[full.offsets[a]:full.offsets[a + 1]] < nf).sum()
+                      for a in range(nf)])
+    cum = np.concatenate([[0], np.cumsum(fluid + 1)])   # (a row costs one entry more)
+    per_block = cum[once.bounds[1:]] - cum[once.bounds[:-1]]
+    n_blocks = once.bounds.shape[0] - 1
+    assert n_blocks == 2 * -(-nf // 74)
+    assert np.abs(per_block - cum[-1] / n_blocks).max() <= fluid.max() + 1
+    one = once.split - once.offsets[:-1]
+    cum1 = np.concatenate([[0], np.cumsum(one + 1)])
+    per_task = cum1[once.tasks[1:]] - cum1[once.tasks[:-1]]
+    assert once.tasks[0] == 0 and once.tasks[-1] == nf and np.all(np.diff(once.tasks) >= 0)
+    assert np.abs(per_task - cum1[-1] / (once.tasks.shape[0] - 1)).max() <= one.max() + 1
 
 
 def test_list_reuses_the_arrays_it_replaces():
@@ -194,16 +219,19 @@ def test_momentum_in_a_periodic_box(dim, uniform):
 
 def test_a_pair_in_one_block_gets_opposite_accelerations():
     """Two particles of one mass in one block: b receives exactly −(a's acceleration) from
-    the pressure and central viscous forces, the one coefficient added to both sides."""
+    the pressure and central viscous forces, the one coefficient added to both sides. (Two
+    more, isolated, make the second block: there are at least two.)"""
     c = _config(2, walled=False, uniform=True, seed=2)
-    keep = np.array([0, 1])
-    c2 = {k: (v[keep] if isinstance(v, np.ndarray) and v.shape[:1] == (len(c["x"]),)
+    keep = np.array([0, 1, 2, 3])
+    c2 = {k: (v[keep].copy() if isinstance(v, np.ndarray) and v.shape[:1] == (len(c["x"]),)
               else v) for k, v in c.items()}
-    c2["n_fluid"] = 2
+    c2["x"][2:] = [[0.5, 0.5], [0.5, 0.76]]   # beyond the search radius of all others
+    c2["n_fluid"] = 4
     _, once = _lists(c2, 37)
+    assert list(once.bounds) == [0, 2, 4]
     assert once.offsets[-1] == 1        # the one pair, from row 0
     acc = _run(c2, once, nu=0.2)[0]     # (the central forces: the stress is not central)
-    assert np.any(acc != 0.0) and np.array_equal(acc[1], -acc[0])
+    assert np.any(acc[:2] != 0.0) and np.array_equal(acc[1], -acc[0])
 
 
 def test_model_sweeps_agree_over_steps():

@@ -419,7 +419,7 @@ def sweep(particles: SweepParticles, pairs, params: PairParams, *, kernel,
                    grad_c=none2 if grad_c is None else grad_c)
     p = params
     u_shift = none2 if u_shift is None else u_shift
-    if len(pairs) == 4:   # a PairOnceList (sphsim.paironce): each pair evaluated once
+    if hasattr(pairs, "split"):   # a PairOnceList (sphsim.paironce): each pair evaluated once
         from .paironce import pair_once_sweep
         pair_once_sweep(spec, kernel, particles, pairs, p, mirror, u_shift, out)
         return
@@ -473,10 +473,10 @@ def wall_fluid_gather(w, x, u, a, b, g, n_fluid, offsets, indices, L, breaks, co
     return sw, sa, su0, su1, su2
 
 
-# A Numba kernel of 19 arguments: arrays and scalars only (the particles, the list, the
+# A Numba kernel of 20 arguments: arrays and scalars only (the particles, the list, the
 # kernel table, g and the Tait law), as its one caller, sphsim.walls.AdamiWalls, holds them.
 @njit(cache=True, parallel=True)
-def wall_state_sweep(x, u, rho, p, n_fluid, offsets, indices, L, breaks, coefs, h, g,
+def wall_state_sweep(x, u, rho, p, n_fluid, offsets, indices, tasks, L, breaks, coefs, h, g,
                      rho0, c0, xi, C, u_visc, p_out, rho_out):
     """Adami, Hu & Adams (2012) wall state, for every wall particle w ≥ n_fluid:
 
@@ -485,23 +485,25 @@ def wall_state_sweep(x, u, rho, p, n_fluid, offsets, indices, L, breaks, coefs, 
 
     over fluid neighbours f. g is the body acceleration (d,). A wall particle with no fluid
     neighbour keeps p(ρ0), ρ0 and its own velocity (it has no effect on the fluid anyway).
+    A prange over the row ranges ``tasks`` (bounds covering n_fluid … N − 1; equal in work,
+    :func:`sphsim.neighbors.equal_work_ranges`).
     """
-    n = x.shape[0]
     hinv = 1.0 / h
     rmax2 = (breaks[breaks.shape[0] - 1] * h) ** 2
     p_rest = tait_pressure(rho0, rho0, rho0 * c0 * c0, xi, C)   # (the dry walls', once)
-    for w in prange(n_fluid, n):
-        sw, sp, su0, su1, su2 = wall_fluid_gather(w, x, u, p, rho, g, n_fluid, offsets,
-                                                  indices, L, breaks, coefs, hinv, rmax2)
-        if sw > 0.0:
-            p_out[w] = sp / sw
-            rho_out[w] = tait_density(p_out[w], rho0, rho0 * c0 * c0, xi, C)
-            u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
-            u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
-            if x.shape[1] == 3:
-                u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
-        else:
-            p_out[w] = p_rest
-            rho_out[w] = rho0
-            for c in range(x.shape[1]):
-                u_visc[w, c] = u[w, c]
+    for t in prange(tasks.shape[0] - 1):
+        for w in range(tasks[t], tasks[t + 1]):
+            sw, sp, su0, su1, su2 = wall_fluid_gather(w, x, u, p, rho, g, n_fluid, offsets,
+                                                      indices, L, breaks, coefs, hinv, rmax2)
+            if sw > 0.0:
+                p_out[w] = sp / sw
+                rho_out[w] = tait_density(p_out[w], rho0, rho0 * c0 * c0, xi, C)
+                u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
+                u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
+                if x.shape[1] == 3:
+                    u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
+            else:
+                p_out[w] = p_rest
+                rho_out[w] = rho0
+                for c in range(x.shape[1]):
+                    u_visc[w, c] = u[w, c]

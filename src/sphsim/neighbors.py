@@ -34,7 +34,14 @@ import numpy as np
 from numba import njit, prange
 
 __all__ = ["NeighborList", "find_neighbors", "cell_order", "brute_force_pairs", "wrap",
-           "periodic_lengths", "min_image", "reuse_indices"]
+           "periodic_lengths", "min_image", "reuse_indices", "equal_work_ranges", "TASKS"]
+
+# Row ranges a parallel loop over a list's rows is cut into (:func:`equal_work_ranges`).
+# A ``prange`` splits its iterations evenly and statically between the threads; over rows
+# whose costs differ (the fluid next to a wall, the wall particles near the fluid) that
+# leaves one thread waiting for the other. Over ranges of about equal work it does not,
+# and 64 of them share evenly between 2, 4 or 8 threads.
+TASKS = 64
 
 
 def periodic_lengths(box, dim: int) -> np.ndarray:
@@ -83,13 +90,16 @@ def min_image(dx, L):
 class NeighborList:
     """Compressed neighbour rows: neighbours of a are indices[offsets[a]:offsets[a+1]].
 
-    ``radius`` is the search radius, ``box`` the periodic lengths (d,) (0 = open).
+    ``radius`` is the search radius, ``box`` the periodic lengths (d,) (0 = open);
+    ``tasks``, where a list is made for a parallel loop over some of its rows, the bounds
+    of ranges of those rows of about equal work (:func:`equal_work_ranges`).
     """
 
     offsets: np.ndarray
     indices: np.ndarray
     radius: float
     box: np.ndarray
+    tasks: np.ndarray | None = None
 
     @property
     def n_pairs(self) -> int:
@@ -421,6 +431,19 @@ def reuse_indices(old: np.ndarray | None, n: int, dtype) -> np.ndarray:
         if buf.dtype == dtype and buf.ndim == 1 and buf.shape[0] >= n:
             return buf[:n]
     return np.empty(n + n // 20 + 16, dtype=dtype)[:n]
+
+
+def equal_work_ranges(offsets: np.ndarray, lo: int, hi: int, n: int = TASKS,
+                      row_cost: int = 1) -> np.ndarray:
+    """Bounds (n + 1,) int64 of n contiguous ranges of the rows lo … hi − 1 of a CSR list
+    (``offsets``), each of about equal work, a row's work its entries plus ``row_cost``:
+    range t is rows bounds[t] … bounds[t + 1] − 1. They depend on the list alone, never on
+    the thread count, and a loop that runs each row once whatever range holds it gives the
+    same bits however the ranges are shared out."""
+    cum = offsets[lo:hi + 1] - offsets[lo] + row_cost * np.arange(hi - lo + 1)
+    bounds = lo + np.searchsorted(cum, cum[-1] * np.arange(n + 1) / n, side="left")
+    bounds[0], bounds[-1] = lo, hi
+    return bounds.astype(np.int64)
 
 
 def cell_order(x: np.ndarray, radius: float, box=None) -> np.ndarray:

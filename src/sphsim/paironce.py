@@ -2,9 +2,11 @@
 pair evaluated once and added to both particles, deterministically on any thread count.
 
 Blocks. The fluid rows (in cell order, :meth:`~sphsim.state.ParticleState.reorder_fluid`)
-are cut into fixed blocks of ``block`` consecutive rows, block k holding rows
-[k·block, (k+1)·block); the block size is a constant (:data:`BLOCK`, per dimension), so the
-blocks depend on the particle order alone, never on the thread count. One thread owns a
+are cut into an even number of blocks of consecutive rows, about :data:`BLOCK` rows each
+(per dimension), with about equal fluid–fluid entries of the neighbour list each, so that
+two threads share them evenly however the fluid's neighbour counts vary (next to a wall,
+at a free surface); block k holds rows bounds[k] … bounds[k+1] − 1. The bounds depend on
+the particle order and the list alone, never on the thread count. One thread owns a
 block and writes only its rows:
 
 - a pair (a, b) with both particles in the block is evaluated once, from the row of the
@@ -13,8 +15,9 @@ block and writes only its rows:
   from a's row for a only, as the gather sweep does; b's owner evaluates it again for b (a
   wall particle receives nothing: walls are not accelerated).
 
-Two kernels do it: one over every row's one-sided entries (a ``prange`` over rows, each
-row's partial sums written to its own rows of the outputs), then one over the blocks (a
+Two kernels do it: one over every row's one-sided entries (a ``prange`` over ranges of rows
+of about equal one-sided entries, :func:`sphsim.neighbors.equal_work_ranges`, each row's
+partial sums written to its own rows of the outputs), then one over the blocks (a
 ``prange`` over blocks) for the two-sided pairs, each row finished once its own entries
 are in (no later row of its block adds to it). No two threads write the same memory (no
 atomics), and each particle's sums are added in an order fixed by the list: its one-sided
@@ -54,14 +57,15 @@ from numba import njit, prange
 
 from .forces import SweepSpec, _image
 from .kernels import eval_fr_select
-from .neighbors import reuse_indices
+from .neighbors import equal_work_ranges, reuse_indices
 from .pairs import (density_diffusion_pair, density_pair, mirror_factor, pressure_pair,
                     transport_stress_pair, viscous_morris_pair, viscous_pair, wall_pair)
 
-__all__ = ["BLOCK", "PairOnceList", "pair_once_list", "pair_once_sweep", "compiled_pair_once"]
+__all__ = ["BLOCK", "PairOnceList", "block_bounds", "pair_once_list", "pair_once_sweep",
+           "compiled_pair_once"]
 
-# Rows a block, per dimension: a constant, so that the blocks (and the bits) do not depend
-# on the thread count. Large enough that most of a particle's neighbours share its block
+# Rows a block, about, per dimension: a constant, so that the blocks (and the bits) do not
+# depend on the thread count. Large enough that most of a particle's neighbours share its block
 # (a cell-ordered block of B rows is a slab of cells; the pairs that leave it are about
 # 0.4 × search radius / slab thickness of them), small enough that two threads share the
 # blocks of the cavity at nx = 100 (10^4 rows) and of a 3D box of 10^5 evenly enough
@@ -74,18 +78,44 @@ class PairOnceList(NamedTuple):
     indices[offsets[a]:offsets[a + 1]], its one-sided neighbours before ``split[a]``, its
     two-sided ones from there; fluid rows only."""
 
-    block: int             # rows a block
+    bounds: np.ndarray     # (blocks + 1,) int64: block k is rows bounds[k] … bounds[k+1] − 1
     offsets: np.ndarray    # (n_fluid + 1,) int64
     split: np.ndarray      # (n_fluid,) int64
     indices: np.ndarray    # (entries,) int32
+    tasks: np.ndarray      # (TASKS + 1,) int64: row ranges of about equal one-sided entries
 
 
 @njit(cache=True, parallel=True)
-def _count_rows(offsets, indices, n_fluid, block, counts):
+def _count_fluid_entries(offsets, indices, n_fluid, counts):
+    """counts[a + 1]: the fluid neighbours (b < n_fluid) in row a, for a < n_fluid."""
+    for a in prange(n_fluid):
+        c = 0
+        for j in range(offsets[a], offsets[a + 1]):
+            c += indices[j] < n_fluid
+        counts[a + 1] = c
+
+
+def block_bounds(offsets: np.ndarray, indices: np.ndarray, n_fluid: int,
+                 block: int) -> np.ndarray:
+    """Bounds (blocks + 1,) of the blocks of the fluid rows: 2 ⌈n_fluid / (2 block)⌉ blocks
+    of consecutive rows (an even number, at least two: two threads share them evenly),
+    each with about equal fluid entries in the CSR list (``offsets``, ``indices``; a row
+    counted as one entry more)."""
+    if block < 1:
+        raise ValueError(f"block must be ≥ 1, got {block}")
+    n_blocks = 2 * max(1, -(-n_fluid // (2 * block)))
+    cum = np.zeros(n_fluid + 1, dtype=np.int64)
+    _count_fluid_entries(offsets, indices, n_fluid, cum)
+    np.cumsum(cum, out=cum)
+    return equal_work_ranges(cum, 0, n_fluid, n_blocks)
+
+
+@njit(cache=True, parallel=True)
+def _count_rows(offsets, indices, bounds, counts):
     """counts[a]: the entries row a keeps (all but lo ≤ b ≤ a, lo its block's first row)."""
-    for k in prange((n_fluid + block - 1) // block):
-        lo = k * block
-        for a in range(lo, min(n_fluid, lo + block)):
+    for k in prange(bounds.shape[0] - 1):
+        lo = bounds[k]
+        for a in range(lo, bounds[k + 1]):
             c = 0
             for j in range(offsets[a], offsets[a + 1]):
                 b = indices[j]
@@ -94,11 +124,10 @@ def _count_rows(offsets, indices, n_fluid, block, counts):
 
 
 @njit(cache=True, parallel=True)
-def _fill_rows(offsets, indices, n_fluid, block, out_offsets, split, out):
+def _fill_rows(offsets, indices, bounds, out_offsets, split, out):
     """Row a of the pair-once list: one-sided entries, then two-sided ones, in list order."""
-    for k in prange((n_fluid + block - 1) // block):
-        lo = k * block
-        hi = min(n_fluid, lo + block)
+    for k in prange(bounds.shape[0] - 1):
+        lo, hi = bounds[k], bounds[k + 1]
         for a in range(lo, hi):
             o = out_offsets[a]
             for j in range(offsets[a], offsets[a + 1]):
@@ -117,20 +146,23 @@ def _fill_rows(offsets, indices, n_fluid, block, out_offsets, split, out):
 def pair_once_list(offsets: np.ndarray, indices: np.ndarray, n_fluid: int, block: int,
                    reuse: PairOnceList | None = None) -> PairOnceList:
     """The :class:`PairOnceList` of the CSR list (``offsets``, ``indices``) for blocks of
-    ``block`` rows. ``reuse``: a list no longer needed, whose arrays are overwritten where
-    they are large enough (as :func:`sphsim.neighbors.find_neighbors` does)."""
-    if block < 1:
-        raise ValueError(f"block must be ≥ 1, got {block}")
+    about ``block`` rows (:func:`block_bounds`). ``reuse``: a list no longer needed, whose
+    arrays are overwritten where they are large enough (as
+    :func:`sphsim.neighbors.find_neighbors` does)."""
+    bounds = block_bounds(offsets, indices, n_fluid, block)
     ok = reuse is not None and reuse.offsets.shape == (n_fluid + 1,)
     out_offsets = reuse.offsets if ok else np.empty(n_fluid + 1, dtype=np.int64)
     split = reuse.split if ok else np.empty(n_fluid, dtype=np.int64)
     out_offsets[0] = 0
-    _count_rows(offsets, indices, n_fluid, block, out_offsets[1:])
+    _count_rows(offsets, indices, bounds, out_offsets[1:])
     np.cumsum(out_offsets[1:], out=out_offsets[1:])
     n = int(out_offsets[-1])
     out = reuse_indices(None if reuse is None else reuse.indices, n, indices.dtype)
-    _fill_rows(offsets, indices, n_fluid, block, out_offsets, split, out)
-    return PairOnceList(block=int(block), offsets=out_offsets, split=split, indices=out)
+    _fill_rows(offsets, indices, bounds, out_offsets, split, out)
+    one = np.zeros(n_fluid + 1, dtype=np.int64)   # the one-sided entries, cumulated
+    np.cumsum(split - out_offsets[:-1], out=one[1:])
+    return PairOnceList(bounds=bounds, offsets=out_offsets, split=split, indices=out,
+                        tasks=equal_work_ranges(one, 0, n_fluid))
 
 
 # Two kernels a variant, each a closure of flags and the kernel table only (as the gather
@@ -147,104 +179,106 @@ def _make_one_sided(spec: SweepSpec, BREAKS, FRCOEFS):
     KONE, DELTA, UNIFORM = f["KONE"], f["DELTA"], f["UNIFORM"]
     DIM = spec.dim
 
-    # 29 arguments, flat arrays and scalars (the gather variant's, the split, the scratch)
+    # 30 arguments, flat arrays and scalars (the gather variant's, the row ranges, the
+    # split, the scratch)
     @njit(cache=True, parallel=True, fastmath={"reassoc"})
-    def one_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, offsets,
-                  split, indices, L, h, nu, visc_scale, D, r0, wall_n, wall_d, d_min,
+    def one_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, tasks,
+                  offsets, split, indices, L, h, nu, visc_scale, D, r0, wall_n, wall_d, d_min,
                   delta_g, u_shift, acc, drho, grad_c, tm, dds):
         hinv = 1.0 / h
         frnorm = hinv ** (DIM + 2)
         M0 = m[0] if UNIFORM else 0.0
         L0, L1, L2 = L[0], L[1], L[2] if THREE else 0.0
-        for a in prange(n_fluid):   # the gather sweep's pair loop, over a's one-sided entries
-            xa0, xa1, xa2 = x[a, 0], x[a, 1], x[a, 2] if THREE else 0.0
-            ua0, ua1, ua2 = u[a, 0], u[a, 1], u[a, 2] if THREE else 0.0
-            va0, va1, va2 = u_visc[a, 0], u_visc[a, 1], u_visc[a, 2] if THREE else 0.0
-            p_rho_k1_a, rho_km1_a, rho_a = p_rho_k1[a], rho_km1[a], rho[a]
-            ax0 = ax1 = ax2 = gc0 = gc1 = gc2 = t0 = t1 = t2 = dr = dd = 0.0
-            for j in range(offsets[a], split[a]):
-                b = indices[j]
-                d0 = _image(xa0 - x[b, 0], L0, P0)
-                d1 = _image(xa1 - x[b, 1], L1, P1)
-                d2 = _image(xa2 - x[b, 2], L2, P2) if THREE else 0.0
-                r2 = d0 * d0 + d1 * d1
-                if THREE:
-                    r2 += d2 * d2
-                r2s = r2 if r2 > 0.0 else 1.0
-                fr = eval_fr_select(np.sqrt(r2) * hinv, BREAKS, FRCOEFS) * frnorm
-                wall = WALLS and b >= n_fluid
-                m_b = M0 if UNIFORM else m[b]
+        for t in prange(tasks.shape[0] - 1):   # ranges of rows of about equal work
+            for a in range(tasks[t], tasks[t + 1]):   # a's one-sided entries
+                xa0, xa1, xa2 = x[a, 0], x[a, 1], x[a, 2] if THREE else 0.0
+                ua0, ua1, ua2 = u[a, 0], u[a, 1], u[a, 2] if THREE else 0.0
+                va0, va1, va2 = u_visc[a, 0], u_visc[a, 1], u_visc[a, 2] if THREE else 0.0
+                p_rho_k1_a, rho_km1_a, rho_a = p_rho_k1[a], rho_km1[a], rho[a]
+                ax0 = ax1 = ax2 = gc0 = gc1 = gc2 = t0 = t1 = t2 = dr = dd = 0.0
+                for j in range(offsets[a], split[a]):
+                    b = indices[j]
+                    d0 = _image(xa0 - x[b, 0], L0, P0)
+                    d1 = _image(xa1 - x[b, 1], L1, P1)
+                    d2 = _image(xa2 - x[b, 2], L2, P2) if THREE else 0.0
+                    r2 = d0 * d0 + d1 * d1
+                    if THREE:
+                        r2 += d2 * d2
+                    r2s = r2 if r2 > 0.0 else 1.0
+                    fr = eval_fr_select(np.sqrt(r2) * hinv, BREAKS, FRCOEFS) * frnorm
+                    wall = WALLS and b >= n_fluid
+                    m_b = M0 if UNIFORM else m[b]
+                    if DRHO:
+                        udotx = (ua0 - u[b, 0]) * d0 + (ua1 - u[b, 1]) * d1
+                        if THREE:
+                            udotx += (ua2 - u[b, 2]) * d2
+                        dr += density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
+                        if DELTA and not wall:
+                            gx = delta_g[0] * d0 + delta_g[1] * d1
+                            if THREE:
+                                gx += delta_g[2] * d2
+                            dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
+                    if GRADC:
+                        vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
+                        gc0 += vf * d0
+                        gc1 += vf * d1
+                        if THREE:
+                            gc2 += vf * d2
+                    if FORCE:
+                        coef = 0.0
+                        if WIP or not wall:
+                            coef += pressure_pair(p_rho_k1_a, 1.0 if KONE else rho_km1_a,
+                                                  p_rho_k1[b], 1.0 if KONE else rho_km1[b], m_b,
+                                                  fr)
+                        if VISC:
+                            if MIRROR and wall:
+                                dn = d0 * wall_n[b, 0] + d1 * wall_n[b, 1]
+                                if THREE:
+                                    dn += d2 * wall_n[b, 2]
+                                beta = mirror_factor(dn - wall_d[b], wall_d[b], d_min)
+                                w0, w1 = beta * (va0 - u[b, 0]), beta * (va1 - u[b, 1])
+                                w2 = beta * (va2 - u[b, 2]) if THREE else 0.0
+                            else:
+                                w0, w1 = va0 - u_visc[b, 0], va1 - u_visc[b, 1]
+                                w2 = va2 - u_visc[b, 2] if THREE else 0.0
+                            if MORRIS:
+                                cm = visc_scale * viscous_morris_pair(nu, m_b, rho_a, rho[b], fr)
+                                ax0 += cm * w0
+                                ax1 += cm * w1
+                                if THREE:
+                                    ax2 += cm * w2
+                            else:
+                                uvx = w0 * d0 + w1 * d1
+                                if THREE:
+                                    uvx += w2 * d2
+                                coef += visc_scale * viscous_pair(nu, m_b, rho_a, rho[b], uvx,
+                                                                  r2s, fr, DIM)
+                        if LJ and wall:
+                            coef += wall_pair(r2s, r0, D)
+                        ax0 += coef * d0
+                        ax1 += coef * d1
+                        if THREE:
+                            ax2 += coef * d2
+                        if STRESS:
+                            mf = m_b * fr
+                            t0 += mf * d0
+                            t1 += mf * d1
+                            s_b = u_shift[b, 0] * d0 + u_shift[b, 1] * d1
+                            if THREE:
+                                t2 += mf * d2
+                                s_b += u_shift[b, 2] * d2
+                            c_b = transport_stress_pair(m_b, inv_rho[b], s_b, fr)
+                            ax0 += c_b * u[b, 0]
+                            ax1 += c_b * u[b, 1]
+                            if THREE:
+                                ax2 += c_b * u[b, 2]
+                _store(acc, a, ax0, ax1, ax2, FORCE, THREE)
+                _store(grad_c, a, gc0, gc1, gc2, GRADC, THREE)
+                _store(tm, a, t0, t1, t2, STRESS, THREE)
                 if DRHO:
-                    udotx = (ua0 - u[b, 0]) * d0 + (ua1 - u[b, 1]) * d1
-                    if THREE:
-                        udotx += (ua2 - u[b, 2]) * d2
-                    dr += density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
-                    if DELTA and not wall:
-                        gx = delta_g[0] * d0 + delta_g[1] * d1
-                        if THREE:
-                            gx += delta_g[2] * d2
-                        dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
-                if GRADC:
-                    vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
-                    gc0 += vf * d0
-                    gc1 += vf * d1
-                    if THREE:
-                        gc2 += vf * d2
-                if FORCE:
-                    coef = 0.0
-                    if WIP or not wall:
-                        coef += pressure_pair(p_rho_k1_a, 1.0 if KONE else rho_km1_a,
-                                              p_rho_k1[b], 1.0 if KONE else rho_km1[b], m_b,
-                                              fr)
-                    if VISC:
-                        if MIRROR and wall:
-                            dn = d0 * wall_n[b, 0] + d1 * wall_n[b, 1]
-                            if THREE:
-                                dn += d2 * wall_n[b, 2]
-                            beta = mirror_factor(dn - wall_d[b], wall_d[b], d_min)
-                            w0, w1 = beta * (va0 - u[b, 0]), beta * (va1 - u[b, 1])
-                            w2 = beta * (va2 - u[b, 2]) if THREE else 0.0
-                        else:
-                            w0, w1 = va0 - u_visc[b, 0], va1 - u_visc[b, 1]
-                            w2 = va2 - u_visc[b, 2] if THREE else 0.0
-                        if MORRIS:
-                            cm = visc_scale * viscous_morris_pair(nu, m_b, rho_a, rho[b], fr)
-                            ax0 += cm * w0
-                            ax1 += cm * w1
-                            if THREE:
-                                ax2 += cm * w2
-                        else:
-                            uvx = w0 * d0 + w1 * d1
-                            if THREE:
-                                uvx += w2 * d2
-                            coef += visc_scale * viscous_pair(nu, m_b, rho_a, rho[b], uvx,
-                                                              r2s, fr, DIM)
-                    if LJ and wall:
-                        coef += wall_pair(r2s, r0, D)
-                    ax0 += coef * d0
-                    ax1 += coef * d1
-                    if THREE:
-                        ax2 += coef * d2
-                    if STRESS:
-                        mf = m_b * fr
-                        t0 += mf * d0
-                        t1 += mf * d1
-                        s_b = u_shift[b, 0] * d0 + u_shift[b, 1] * d1
-                        if THREE:
-                            t2 += mf * d2
-                            s_b += u_shift[b, 2] * d2
-                        c_b = transport_stress_pair(m_b, inv_rho[b], s_b, fr)
-                        ax0 += c_b * u[b, 0]
-                        ax1 += c_b * u[b, 1]
-                        if THREE:
-                            ax2 += c_b * u[b, 2]
-            _store(acc, a, ax0, ax1, ax2, FORCE, THREE)
-            _store(grad_c, a, gc0, gc1, gc2, GRADC, THREE)
-            _store(tm, a, t0, t1, t2, STRESS, THREE)
-            if DRHO:
-                drho[a] = dr
-            if DELTA:
-                dds[a] = dd
+                    drho[a] = dr
+                if DELTA:
+                    dds[a] = dd
 
     return one_sided
 
@@ -275,9 +309,9 @@ def _make_two_sided(spec: SweepSpec, BREAKS, FRCOEFS):
     STRESS, KONE, DELTA, UNIFORM = f["STRESS"], f["KONE"], f["DELTA"], f["UNIFORM"]
     DIM = spec.dim
 
-    # 27 arguments, flat arrays and scalars (as the one-sided kernel's, and the block size)
+    # 27 arguments, flat arrays and scalars (as the one-sided kernel's, and the blocks)
     @njit(cache=True, parallel=True, fastmath={"reassoc"})
-    def two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, block,
+    def two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, bounds,
                   offsets, split, indices, L, h, nu, visc_scale, k, delta_dc, delta_g,
                   u_shift, acc, drho, grad_c, tm, dds):
         hinv = 1.0 / h
@@ -285,8 +319,8 @@ def _make_two_sided(spec: SweepSpec, BREAKS, FRCOEFS):
         M0 = m[0] if UNIFORM else 0.0
         mu = M0 if UNIFORM else 1.0   # the mass in the force coefficients (scaled after)
         L0, L1, L2 = L[0], L[1], L[2] if THREE else 0.0
-        for blk in prange((n_fluid + block - 1) // block):
-            for a in range(blk * block, min(n_fluid, (blk + 1) * block)):
+        for blk in prange(bounds.shape[0] - 1):
+            for a in range(bounds[blk], bounds[blk + 1]):
                 xa0, xa1, xa2 = x[a, 0], x[a, 1], x[a, 2] if THREE else 0.0
                 ua0, ua1, ua2 = u[a, 0], u[a, 1], u[a, 2] if THREE else 0.0
                 va0, va1, va2 = u_visc[a, 0], u_visc[a, 1], u_visc[a, 2] if THREE else 0.0
@@ -387,7 +421,7 @@ _VARIANTS: dict = {}
 def compiled_pair_once(spec: SweepSpec, kernel):
     """The two compiled kernels (one-sided, two-sided) of the pair-once variant for ``spec``
     and ``kernel``, made once per process; Numba's cache keeps them on disk, keyed by their
-    constants (the block size is an argument, not one of them)."""
+    constants (the blocks and row ranges are arguments, not among them)."""
     key = (spec, kernel.breaks.tobytes(), kernel.frcoefs.tobytes())
     f = _VARIANTS.get(key)
     if f is None:
@@ -409,11 +443,11 @@ def pair_once_sweep(spec: SweepSpec, kernel, particles, pairs: PairOnceList, par
     # the stress sum T_a and the δ-SPH sum, apart until a's row is complete
     tm = np.empty((nf if spec.stress and spec.force else 0, spec.dim))
     dds = np.empty(nf if spec.delta and spec.drho else 0)
-    one_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, nf, pairs.offsets,
-              pairs.split, pairs.indices, p.L, p.h, p.nu, p.visc_scale, p.D, p.r0,
-              mirror.normal, mirror.depth, mirror.d_min, p.delta_g, u_shift, acc, drho,
+    one_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, nf, pairs.tasks,
+              pairs.offsets, pairs.split, pairs.indices, p.L, p.h, p.nu, p.visc_scale, p.D,
+              p.r0, mirror.normal, mirror.depth, mirror.d_min, p.delta_g, u_shift, acc, drho,
               grad_c, tm, dds)
-    two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, nf, pairs.block,
+    two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, nf, pairs.bounds,
               pairs.offsets, pairs.split, pairs.indices, p.L, p.h, p.nu, p.visc_scale, p.k,
               p.delta_dc, p.delta_g, u_shift, acc, drho, grad_c, tm, dds)
 

@@ -74,7 +74,7 @@ from numba import njit, prange
 
 from .eos import tait_pressure
 from .forces import wall_fluid_gather, wall_state_sweep
-from .neighbors import NeighborList, reuse_indices
+from .neighbors import NeighborList, equal_work_ranges, reuse_indices
 from .state import Kind, ParticleState
 
 __all__ = ["box_walls", "box_wall_geometry", "layers_for", "WallModel", "LJWalls",
@@ -188,7 +188,10 @@ def fluid_rows_of_walls(nl: NeighborList, n_fluid: int,
     neighbours: in a tank most wall particles see no fluid and most of a wall row's
     neighbours are walls, which the full rows would make every evaluation read and skip.
     Made once per neighbour search (:meth:`sphsim.model.WCSPH.wall_rows`); the sums over
-    it equal those over ``nl`` bit for bit (same terms, same order). ``reuse``: a list this
+    it equal those over ``nl`` bit for bit (same terms, same order). Its ``tasks`` cut the
+    wall rows into ranges of equal work: the walls next to the fluid are a few of them,
+    often all at one end of the wall rows, which an even split of the rows would give to
+    one thread. ``reuse``: a list this
     one replaces (its arrays are overwritten where they fit)."""
     n = nl.offsets.shape[0] - 1
     if reuse is not None and reuse.offsets.shape == (n + 1,):
@@ -201,37 +204,39 @@ def fluid_rows_of_walls(nl: NeighborList, n_fluid: int,
     total = int(offsets[-1])
     indices = reuse_indices(None if reuse is None else reuse.indices, total, nl.indices.dtype)
     _fill_fluid(nl.offsets, nl.indices, n_fluid, offsets, indices)
-    return NeighborList(offsets=offsets, indices=indices, radius=nl.radius, box=nl.box)
+    return NeighborList(offsets=offsets, indices=indices, radius=nl.radius, box=nl.box,
+                        tasks=equal_work_ranges(offsets, n_fluid, n))
 
 
 @njit(cache=True, parallel=True)
-def wall_fluid_sums(x, u, m, n_fluid, offsets, indices, L, breaks, coefs, h, mass_sum,
+def wall_fluid_sums(x, u, m, n_fluid, offsets, indices, tasks, L, breaks, coefs, h, mass_sum,
                     u_visc):
     """For every wall particle w ≥ n_fluid, over its fluid neighbours f:
 
         mass_sum[w − n_fluid] = Σ_f m_f w_wf,    u_visc[w] = 2 u_w − Σ_f u_f w_wf / Σ_f w_wf
 
     (the fluid mass within w's kernel and Adami et al.'s ghost velocity; u_visc[w] = u_w
-    for a wall particle with no fluid neighbour, which has no effect on the fluid)."""
-    n = x.shape[0]
+    for a wall particle with no fluid neighbour, which has no effect on the fluid), a
+    prange over the row ranges ``tasks`` (bounds, covering n_fluid … N − 1)."""
     d = x.shape[1]
     three = d == 3
     hinv = 1.0 / h
     norm = hinv ** d
     rmax2 = (breaks[breaks.shape[0] - 1] * h) ** 2
     g0 = np.zeros(d)   # no body force term: a + b g·x is m exactly
-    for w in prange(n_fluid, n):
-        sw, sm, su0, su1, su2 = wall_fluid_gather(w, x, u, m, m, g0, n_fluid, offsets,
-                                                  indices, L, breaks, coefs, hinv, rmax2)
-        mass_sum[w - n_fluid] = sm * norm
-        if sw > 0.0:
-            u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
-            u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
-            if three:
-                u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
-        else:
-            for c in range(d):
-                u_visc[w, c] = u[w, c]
+    for t in prange(tasks.shape[0] - 1):
+        for w in range(tasks[t], tasks[t + 1]):
+            sw, sm, su0, su1, su2 = wall_fluid_gather(w, x, u, m, m, g0, n_fluid, offsets,
+                                                      indices, L, breaks, coefs, hinv, rmax2)
+            mass_sum[w - n_fluid] = sm * norm
+            if sw > 0.0:
+                u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
+                u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
+                if three:
+                    u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
+            else:
+                for c in range(d):
+                    u_visc[w, c] = u[w, c]
 
 
 @njit(cache=True)
@@ -261,7 +266,8 @@ class LJWalls(WallModel):
             return
         nl = model.wall_rows(state)
         mass_sum = np.empty(state.n - nf)
-        wall_fluid_sums(state.x, state.u, state.m, nf, nl.offsets, nl.indices, model.box,
+        wall_fluid_sums(state.x, state.u, state.m, nf, nl.offsets, nl.indices, nl.tasks,
+                        model.box,
                         model.kernel.breaks, model.kernel.coefs, model.h, mass_sum, u_visc)
         off = state.extra.get("wall_rho_offset")
         if off is None or off.shape != (state.n,):
@@ -287,7 +293,7 @@ class AdamiWalls(WallModel):
         nl = model.wall_rows(state)
         e = model.eos
         wall_state_sweep(state.x, state.u, state.rho, state.p, state.n_fluid, nl.offsets,
-                         nl.indices, model.box, model.kernel.breaks, model.kernel.coefs,
+                         nl.indices, nl.tasks, model.box, model.kernel.breaks, model.kernel.coefs,
                          model.h, model.body_acceleration, e.rho0, e.c0, e.xi, e.C, u_visc,
                          state.p, state.rho)
 
