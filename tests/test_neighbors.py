@@ -267,3 +267,19 @@ def test_equal_work_ranges_cover_the_rows_in_order_with_equal_work(n):
     assert per.sum() == work[-1]
     assert np.abs(per - work[-1] / n).max() <= counts[lo:hi].max() + 1
     assert np.array_equal(nb.equal_work_ranges(offsets, 7, 7, n), np.full(n + 1, 7))
+
+
+@pytest.mark.parametrize("dim,box", [(2, None), (3, 1.0)])
+def test_rows_past_n_full_list_their_neighbours_below_it_in_the_full_rows_order(dim, box):
+    """With n_full: rows < n_full as without it, rows ≥ n_full their full row's entries
+    below n_full, in that row's order; on 1 and 2 threads alike."""
+    rng = np.random.default_rng(dim)
+    x = rng.random((900, dim))
+    full = nb.find_neighbors(x, 0.12, box)
+    for n_full in (0, 313, 900):
+        part = nb.find_neighbors(x, 0.12, box, n_full=n_full)
+        for a in range(len(x)):
+            row = full.indices[full.offsets[a]:full.offsets[a + 1]]
+            want = row if a < n_full else row[row < n_full]
+            np.testing.assert_array_equal(part.indices[part.offsets[a]:part.offsets[a + 1]],
+                                          want)

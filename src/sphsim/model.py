@@ -229,8 +229,9 @@ class WCSPH:
         state.extra["x_nlist"] = x0
         # the list it replaces is overwritten: ``self.neighbors`` is valid until the next
         # rebuild (nothing in the package holds it longer)
+        # wall rows with their fluid neighbours only: nothing reads a wall–wall pair
         self.neighbors = find_neighbors(x0, self.search_radius, self.box,
-                                        reuse=self.neighbors)
+                                        reuse=self.neighbors, n_full=state.n_fluid)
         self.n_builds += 1
 
     # -- the right-hand side ----------------------------------------------------------------

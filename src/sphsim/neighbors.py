@@ -10,10 +10,12 @@ O(N) time and memory:
    last axis (contiguous in the sorted order), each with the image shift (0 or ±L per axis)
    that a periodic wrap implies; where a periodic axis has only two cells, the other cell is
    visited through both of its images, of which at most one can be within the radius;
-3. a two-pass gather (count, prefix sum, fill, both branch-free; a ``prange`` over chunks
-   of cells, each row written by one thread, no atomics) writes the compressed sparse rows ``offsets`` (N+1,)
-   int64 and ``indices`` (n_pairs,) int32. Row a lists a's neighbours in a fixed, deterministic
-   order (by neighbour cell, then by position in the counting sort).
+3. a two-pass gather (count, prefix sum, fill, both branch-free; a ``prange`` over ranges
+   of cells of about equal work, each row written by one thread, no atomics) writes the
+   compressed sparse rows ``offsets`` (N+1,) int64 and ``indices`` (n_pairs,) int32. Row a
+   lists a's neighbours in a fixed, deterministic order (by neighbour cell, then by
+   position in the counting sort). With ``n_full``, the rows from n_full on list only
+   their neighbours below it, in the same order (a wall particle's fluid neighbours).
 
 Separations are x_a − x_b plus the run's shift, the same floating-point operations as
 :func:`min_image` performs, so the pair set is bit-for-bit the one a minimum-image brute force
@@ -300,12 +302,51 @@ _SUB = 1     # cells per search radius (3^d stencil). Half-radius cells (5^d ste
              # (see docs/performance.md)
 
 
-def _chunk_cells(ncells: int) -> int:
-    """Cells per parallel task: at most 64 (a task's per-chunk buffers stay in cache), and
-    at least 32 tasks where there are cells enough, so that a static split between two
-    threads is within a few % of even (a 17 × 17-cell cavity made 5 chunks of 64, split
-    3 : 2)."""
-    return max(1, min(64, ncells // 32))
+def _cell_tasks(start: np.ndarray, full_end: np.ndarray) -> np.ndarray:
+    """The cells cut into ranges of about equal search work for the sweep's ``prange``
+    (:func:`equal_work_ranges`): a full row counts 16, a row of only the full rows'
+    neighbours 1 (it scans a few of its cells' particles, where a full row scans some
+    thousand candidates). At least :data:`TASKS` ranges, and one per 64 cells where there
+    are more (a task's buffers stay in cache)."""
+    ncells = start.shape[0] - 1
+    full = full_end - start[:-1]
+    cum = np.zeros(ncells + 1, dtype=np.int64)
+    np.cumsum(15 * full + (start[1:] - start[:-1]), out=cum[1:])
+    return equal_work_ranges(cum, 0, ncells, max(TASKS, ncells // 64), row_cost=0)
+
+
+@njit(cache=True, parallel=True)
+def _full_ends(order, start, n_full):
+    """For every cell c, the end of its run of rows < n_full: the counting sort keeps a
+    cell's particles in index order, so they come first."""
+    ncells = start.shape[0] - 1
+    out = np.empty(ncells, dtype=np.int64)
+    for c in prange(ncells):
+        e = start[c]
+        while e < start[c + 1] and order[e] < n_full:
+            e += 1
+        out[c] = e
+    return out
+
+
+@njit(cache=True, inline="always")
+def _scan(xs, i0, i1, xa0, xa1, xa2, s0, s1, s2, r2max, buf, m, fill, three):
+    """Candidates i0 … i1 − 1 (sorted positions) of a particle at (xa0, xa1, xa2) seen
+    through the shift (s0, s1, s2): its neighbour count m advanced by those within the
+    radius, their positions written to buf where ``fill`` (branch-free: every candidate is
+    written, and kept only if it is a neighbour)."""
+    for i in range(i0, i1):
+        # (x_a − x_b) + shift: min_image's operations
+        dx0 = (xa0 - xs[0, i]) + s0
+        dx1 = (xa1 - xs[1, i]) + s1
+        r2 = dx0 * dx0 + dx1 * dx1
+        if three:
+            dx2 = (xa2 - xs[2, i]) + s2
+            r2 += dx2 * dx2
+        if fill:
+            buf[m] = i
+        m += r2 < r2max
+    return m
 
 
 def _make_sweep_cells(three: bool):
@@ -315,26 +356,26 @@ def _make_sweep_cells(three: bool):
     THREE = bool(three)
 
     @njit(cache=True, parallel=True)
-    def sweep_cells(xs, L, ncell, sub, r2max, order, start, counts, offsets, indices, fill,
-                     chunk):
+    def sweep_cells(xs, L, ncell, sub, r2max, order, start, full_end, n_full, counts, offsets,
+                    indices, fill, tasks):
         """Count (fill=False: counts[a]) or write (fill=True: indices from offsets[a])
-        the neighbours of every particle, a prange over chunks of ``chunk`` cells.
+        the neighbours of every particle, a prange over the cell ranges ``tasks``; a
+        particle a ≥ n_full scans only the rows < n_full of each cell (its first
+        full_end[c] − start[c]).
 
         Both passes are branch-free in the candidate loop: the count adds the comparison,
-        the fill writes every candidate's sorted position into a per-chunk buffer and
+        the fill writes every candidate's sorted position into a per-task buffer and
         advances past it only if it is a neighbour, then copies the row out through
         ``order`` (a data-dependent branch there mispredicted on about a third of the
         candidates and made the fill three times slower than the count)."""
         d = ncell.shape[0]
-        ncells = start.shape[0] - 1
-        nchunk = (ncells + chunk - 1) // chunk
         nmax = 3 * (2 * sub + 1) ** (d - 1)
-        for ch in prange(nchunk):
+        for t in prange(tasks.shape[0] - 1):
             lo_c = np.empty(nmax, dtype=np.int64)
             hi_c = np.empty(nmax, dtype=np.int64)
             sh = np.zeros((nmax, 3))
             buf = np.empty(256 if fill else 0, dtype=indices.dtype)
-            for c in range(ch * chunk, min(ncells, (ch + 1) * chunk)):
+            for c in range(tasks[t], tasks[t + 1]):
                 if start[c] == start[c + 1]:
                     continue
                 nrun = _stencil(c, ncell, L, sub, lo_c, hi_c, sh)
@@ -349,25 +390,21 @@ def _make_sweep_cells(three: bool):
                     xa1 = xs[1, p]
                     xa2 = xs[2, p] if THREE else 0.0
                     m = 0
-                    for r in range(nrun):
-                        s0 = sh[r, 0]
-                        s1 = sh[r, 1]
-                        s2 = sh[r, 2]
-                        for i in range(start[lo_c[r]], start[hi_c[r] + 1]):
-                            # (x_a − x_b) + shift: min_image's operations
-                            dx0 = (xa0 - xs[0, i]) + s0
-                            dx1 = (xa1 - xs[1, i]) + s1
-                            r2 = dx0 * dx0 + dx1 * dx1
-                            if THREE:
-                                dx2 = (xa2 - xs[2, i]) + s2
-                                r2 += dx2 * dx2
-                            if fill:
-                                buf[m] = i
-                            m += r2 < r2max
+                    if order[p] < n_full:     # a full row: every candidate of each run
+                        for r in range(nrun):
+                            m = _scan(xs, start[lo_c[r]], start[hi_c[r] + 1], xa0, xa1, xa2,
+                                      sh[r, 0], sh[r, 1], sh[r, 2], r2max, buf, m, fill,
+                                      THREE)
+                    else:                     # the rows < n_full of each cell of each run
+                        for r in range(nrun):
+                            for cc in range(lo_c[r], hi_c[r] + 1):
+                                m = _scan(xs, start[cc], full_end[cc], xa0, xa1, xa2,
+                                          sh[r, 0], sh[r, 1], sh[r, 2], r2max, buf, m, fill,
+                                          THREE)
                     if fill:
                         o = offsets[order[p]]
-                        for t in range(m):
-                            indices[o + t] = order[buf[t]]
+                        for k in range(m):
+                            indices[o + k] = order[buf[k]]
                     else:
                         counts[order[p]] = m
 
@@ -378,14 +415,17 @@ _sweep_cells_2d = _make_sweep_cells(False)
 _sweep_cells_3d = _make_sweep_cells(True)
 
 
-def _sweep_cells(xs, L, ncell, sub, r2max, order, start, counts, offsets, indices, fill, chunk):
+def _sweep_cells(xs, L, ncell, sub, r2max, order, start, full_end, n_full, counts, offsets,
+                 indices, fill, tasks):
     """:func:`_make_sweep_cells`'s variant for the dimension of ``ncell``."""
     f = _sweep_cells_3d if ncell.shape[0] == 3 else _sweep_cells_2d
-    f(xs, L, ncell, sub, r2max, order, start, counts, offsets, indices, fill, chunk)
+    f(xs, L, ncell, sub, r2max, order, start, full_end, n_full, counts, offsets, indices,
+      fill, tasks)
 
 
 def find_neighbors(x: np.ndarray, radius: float, box=None,
-                   reuse: NeighborList | None = None) -> NeighborList:
+                   reuse: NeighborList | None = None,
+                   n_full: int | None = None) -> NeighborList:
     """All pairs closer than ``radius`` (self pairs included) as a :class:`NeighborList`.
 
     x (N, d) positions, d ≤ 3, periodic coordinates already in [0, L) (see :func:`wrap`).
@@ -393,6 +433,9 @@ def find_neighbors(x: np.ndarray, radius: float, box=None,
     are overwritten and returned as the new list's where they are large enough. Writing
     over memory the last sweeps have just read keeps it in cache, which is faster than
     writing into fresh arrays (see docs/performance.md).
+    ``n_full``: rows a ≥ n_full list only their neighbours b < n_full (each in the order
+    of the full row): the solver's wall particles, after the fluid, need their fluid
+    neighbours alone, and in a tank most pairs are wall–wall ones. Default: every row full.
     """
     x = np.ascontiguousarray(x, dtype=float)
     if x.ndim != 2 or not 1 <= x.shape[1] <= 3:
@@ -400,9 +443,11 @@ def find_neighbors(x: np.ndarray, radius: float, box=None,
     n, d = x.shape
     if not radius > 0:
         raise ValueError(f"search radius must be positive, got {radius!r}")
+    n_full = n if n_full is None else min(max(int(n_full), 0), n)
     L = periodic_lengths(box, d)
     lo, cell, ncell = _grid(x, radius, L, _SUB)
     order, start = _counting_sort(_bin(x, lo, cell, ncell), int(np.prod(ncell)))
+    full_end = start[1:] if n_full == n else _full_ends(order, start, n_full)
     xs = _sorted_coords(x, order)
     r2 = float(radius) ** 2
     if reuse is not None and reuse.offsets.shape == (n + 1,):
@@ -411,14 +456,15 @@ def find_neighbors(x: np.ndarray, radius: float, box=None,
         offsets = np.empty(n + 1, dtype=np.int64)
     offsets[0] = 0
     none = np.empty(0, dtype=np.int64)
-    chunk = _chunk_cells(start.shape[0] - 1)
+    tasks = _cell_tasks(start, full_end)
     # the counts go straight into offsets[1:], summed there in place
-    _sweep_cells(xs, L, ncell, _SUB, r2, order, start, offsets[1:], none,
-                 np.empty(0, np.int32), False, chunk)
+    _sweep_cells(xs, L, ncell, _SUB, r2, order, start, full_end, n_full, offsets[1:], none,
+                 np.empty(0, np.int32), False, tasks)
     np.cumsum(offsets[1:], out=offsets[1:])
     n_pairs = int(offsets[-1])
     indices = reuse_indices(None if reuse is None else reuse.indices, n_pairs, np.int32)
-    _sweep_cells(xs, L, ncell, _SUB, r2, order, start, none, offsets, indices, True, chunk)
+    _sweep_cells(xs, L, ncell, _SUB, r2, order, start, full_end, n_full, none, offsets,
+                 indices, True, tasks)
     return NeighborList(offsets=offsets, indices=indices, radius=float(radius), box=L)
 
 
