@@ -24,7 +24,8 @@ def build(kind: str, n: int):
                                     "shifting": 0})
         s = case.build(cfg)
         return s.state, s.model, s.dt, None
-    if kind in ("cavity", "dam_break3d"):     # a built-in case at its defaults but nx
+    if kind in ("cavity", "dam_break", "dam_break3d"):   # a built-in case at its defaults,
+        # but nx
         from sphsim.runner import configure
         mod, cfg = configure(kind, overrides={"nx": n})
         s = mod.build(cfg)
@@ -42,4 +43,5 @@ def build(kind: str, n: int):
         model = WCSPH(dim=3, h=1.5 * dx, dx=dx, eos=Tait(rho0=1, c0=10, xi=1, C=-1), nu=0.01,
                       box=[1, 1, 1], wall="lj")
         return st, model, 0.25 * 1.5 * dx / 11, None
-    raise ValueError(f"unknown workload {kind!r} (taylor_green, cavity, dam_break3d, box3d)")
+    raise ValueError(f"unknown workload {kind!r} (taylor_green, cavity, dam_break, "
+                     "dam_break3d, box3d)")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sphsim import kernels
-from sphsim.forces import (MirrorGeometry, PairParams, Pairs, SweepParticles,
+from sphsim.forces import (MirrorGeometry, PairParams, SweepParticles, gather_pairs,
                            particle_factors, sweep)
 from sphsim.model import SWEEPS, WCSPH
 from sphsim.neighbors import find_neighbors
@@ -82,7 +82,7 @@ def _run(c, pairs, *, nu=0.0, k=1.0, D=0.0, delta=False, morris=False, grad_c=Fa
 
 def _lists(c, block):
     nl = find_neighbors(c["x"], 2 * c["h"] * 1.1, c["L"])
-    return (Pairs(nl.offsets, nl.indices),
+    return (gather_pairs(nl.offsets, nl.indices, c["n_fluid"]),
             pair_once_list(nl.offsets, nl.indices, c["n_fluid"], block))
 
 

@@ -18,7 +18,7 @@ from numba import njit, prange
 
 from .eos import tait_density, tait_pressure
 from .kernels import eval_f, eval_fr_select
-from .neighbors import min_image
+from .neighbors import equal_work_ranges, min_image
 from .pairs import (density_diffusion_pair, density_pair, mirror_factor, pressure_pair,
                     transport_stress_pair, viscous_lattice_factor, viscous_morris_pair,
                     viscous_pair, wall_pair)
@@ -27,8 +27,8 @@ from .threads import streaming_parallel
 __all__ = ["pressure_pair", "viscous_pair", "viscous_morris_pair", "mirror_factor",
            "wall_pair", "density_pair", "density_diffusion_pair", "transport_stress_pair",
            "sweep", "SweepSpec", "SweepParticles", "Pairs", "PairParams", "MirrorGeometry",
-           "SweepOut", "compiled_sweep", "wall_state_sweep", "wall_fluid_gather", "particle_factors",
-           "viscous_lattice_factor"]
+           "SweepOut", "gather_pairs", "compiled_sweep", "wall_state_sweep", "wall_fluid_gather",
+           "particle_factors", "viscous_lattice_factor"]
 
 
 def _make_particle_factors(par):
@@ -129,10 +129,21 @@ class SweepParticles(NamedTuple):
 
 
 class Pairs(NamedTuple):
-    """A neighbour list in CSR form: a's neighbours are indices[offsets[a]:offsets[a + 1]]."""
+    """A neighbour list in CSR form: a's neighbours are indices[offsets[a]:offsets[a + 1]];
+    the sweep runs over the fluid rows in the ranges ``tasks`` (:func:`gather_pairs`)."""
 
     offsets: np.ndarray    # (N + 1,) int64
     indices: np.ndarray    # (pairs,) int64
+    tasks: np.ndarray      # (TASKS + 1,) int64: fluid row ranges of about equal entries
+
+
+def gather_pairs(offsets: np.ndarray, indices: np.ndarray, n_fluid: int) -> Pairs:
+    """The :class:`Pairs` of a CSR list whose first ``n_fluid`` rows the sweep gathers
+    over, cut into ranges of equal work (:func:`sphsim.neighbors.equal_work_ranges`): a
+    fluid particle next to a wall has more neighbours than one at a free surface, and an
+    even split of the rows would give one thread more of them."""
+    return Pairs(offsets=offsets, indices=indices,
+                 tasks=equal_work_ranges(offsets, 0, n_fluid))
 
 
 class PairParams(NamedTuple):
@@ -211,11 +222,11 @@ def _make_sweep(spec: SweepSpec, BREAKS, FRCOEFS):
     # it: with those, the code compiled in a process and the same code loaded from Numba's
     # cache in the next differ in the last bits, and a resume on a cold cache would not be
     # bit for bit the run it continues.
-    # 28 arguments, flat: :func:`sweep` unpacks its named structures into plain arrays and
+    # 29 arguments, flat: :func:`sweep` unpacks its named structures into plain arrays and
     # scalars, the argument types the loop is tuned with.
     @njit(cache=True, parallel=True, fastmath={"reassoc"})
     def sweep_variant(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, offsets,
-                      indices, L, h, nu, visc_scale, k, D, r0, wall_n, wall_d, d_min,
+                      indices, tasks, L, h, nu, visc_scale, k, D, r0, wall_n, wall_d, d_min,
                       delta_dc, delta_g, u_shift, acc, drho, grad_c):
         hinv = 1.0 / h
         frnorm = hinv ** (DIM + 2)
@@ -223,148 +234,150 @@ def _make_sweep(spec: SweepSpec, BREAKS, FRCOEFS):
         L0 = L[0]
         L1 = L[1]
         L2 = L[2] if THREE else 0.0
-        for a in prange(n_fluid):
-            xa0 = x[a, 0]
-            xa1 = x[a, 1]
-            xa2 = x[a, 2] if THREE else 0.0
-            ax0 = 0.0
-            ax1 = 0.0
-            ax2 = 0.0
-            gc0 = 0.0
-            gc1 = 0.0
-            gc2 = 0.0
-            t0 = 0.0
-            t1 = 0.0
-            t2 = 0.0
-            dr = 0.0
-            dd = 0.0
-            p_rho_k1_a = p_rho_k1[a]
-            rho_km1_a = rho_km1[a]
-            rho_a = rho[a]
-            if DRHO or STRESS:
-                ua0 = u[a, 0]
-                ua1 = u[a, 1]
-                ua2 = u[a, 2] if THREE else 0.0
-            if VISC:
-                va0 = u_visc[a, 0]
-                va1 = u_visc[a, 1]
-                va2 = u_visc[a, 2] if THREE else 0.0
-            if STRESS:
-                sa0 = u_shift[a, 0]
-                sa1 = u_shift[a, 1]
-                sa2 = u_shift[a, 2] if THREE else 0.0
-            for j in range(offsets[a], offsets[a + 1]):
-                b = indices[j]
-                d0 = _image(xa0 - x[b, 0], L0, P0)
-                d1 = _image(xa1 - x[b, 1], L1, P1)
-                d2 = _image(xa2 - x[b, 2], L2, P2) if THREE else 0.0
-                # (every third component is under `if THREE`: LLVM may not fold a
-                # 2D run's x * 0.0 away, NaN and −0 being kept, and each would cost a
-                # multiply-add a pair)
-                r2 = d0 * d0 + d1 * d1
-                if THREE:
-                    r2 += d2 * d2
-                # No branch on the support (faster: see docs/performance.md): beyond it
-                # fr = 0 and every term below is 0
-                # (wall_pair is 0 beyond r0 < the support); r2s keeps the self pair
-                # (r2 = 0, every term 0) out of 0/0.
-                r2s = r2 if r2 > 0.0 else 1.0
-                # w'_ab / r_ab, the kernel's table a constant of the variant
-                fr = eval_fr_select(np.sqrt(r2) * hinv, BREAKS, FRCOEFS) * frnorm
-                wall = WALLS and b >= n_fluid
-                # one mass for all (most cases): a constant instead of a gathered load a
-                # pair (see docs/performance.md); V_b = m_b/ρ_b then comes from the
-                # 1/ρ_b the stress loads anyway (the same product particle_factors forms)
-                m_b = M0 if UNIFORM else m[b]
-                if DRHO:
-                    udotx = (ua0 - u[b, 0]) * d0 + (ua1 - u[b, 1]) * d1
+        for t in prange(tasks.shape[0] - 1):   # fluid rows, in ranges of equal work
+            for a in range(tasks[t], tasks[t + 1]):
+                xa0 = x[a, 0]
+                xa1 = x[a, 1]
+                xa2 = x[a, 2] if THREE else 0.0
+                ax0 = 0.0
+                ax1 = 0.0
+                ax2 = 0.0
+                gc0 = 0.0
+                gc1 = 0.0
+                gc2 = 0.0
+                t0 = 0.0
+                t1 = 0.0
+                t2 = 0.0
+                dr = 0.0
+                dd = 0.0
+                p_rho_k1_a = p_rho_k1[a]
+                rho_km1_a = rho_km1[a]
+                rho_a = rho[a]
+                if DRHO or STRESS:
+                    ua0 = u[a, 0]
+                    ua1 = u[a, 1]
+                    ua2 = u[a, 2] if THREE else 0.0
+                if VISC:
+                    va0 = u_visc[a, 0]
+                    va1 = u_visc[a, 1]
+                    va2 = u_visc[a, 2] if THREE else 0.0
+                if STRESS:
+                    sa0 = u_shift[a, 0]
+                    sa1 = u_shift[a, 1]
+                    sa2 = u_shift[a, 2] if THREE else 0.0
+                for j in range(offsets[a], offsets[a + 1]):
+                    b = indices[j]
+                    d0 = _image(xa0 - x[b, 0], L0, P0)
+                    d1 = _image(xa1 - x[b, 1], L1, P1)
+                    d2 = _image(xa2 - x[b, 2], L2, P2) if THREE else 0.0
+                    # (every third component is under `if THREE`: LLVM may not fold a
+                    # 2D run's x * 0.0 away, NaN and −0 being kept, and each would cost a
+                    # multiply-add a pair)
+                    r2 = d0 * d0 + d1 * d1
                     if THREE:
-                        udotx += (ua2 - u[b, 2]) * d2
-                    dr += density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
-                    if DELTA and not wall:
-                        gx = delta_g[0] * d0 + delta_g[1] * d1
+                        r2 += d2 * d2
+                    # No branch on the support (faster: see docs/performance.md): beyond it
+                    # fr = 0 and every term below is 0
+                    # (wall_pair is 0 beyond r0 < the support); r2s keeps the self pair
+                    # (r2 = 0, every term 0) out of 0/0.
+                    r2s = r2 if r2 > 0.0 else 1.0
+                    # w'_ab / r_ab, the kernel's table a constant of the variant
+                    fr = eval_fr_select(np.sqrt(r2) * hinv, BREAKS, FRCOEFS) * frnorm
+                    wall = WALLS and b >= n_fluid
+                    # one mass for all (most cases): a constant instead of a gathered load a
+                    # pair (see docs/performance.md); V_b = m_b/ρ_b then comes from the
+                    # 1/ρ_b the stress loads anyway (the same product particle_factors forms)
+                    m_b = M0 if UNIFORM else m[b]
+                    if DRHO:
+                        udotx = (ua0 - u[b, 0]) * d0 + (ua1 - u[b, 1]) * d1
                         if THREE:
-                            gx += delta_g[2] * d2
-                        dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
-                if GRADC:
-                    vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
-                    gc0 += vf * d0
-                    gc1 += vf * d1
+                            udotx += (ua2 - u[b, 2]) * d2
+                        dr += density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
+                        if DELTA and not wall:
+                            gx = delta_g[0] * d0 + delta_g[1] * d1
+                            if THREE:
+                                gx += delta_g[2] * d2
+                            dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
+                    if GRADC:
+                        vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
+                        gc0 += vf * d0
+                        gc1 += vf * d1
+                        if THREE:
+                            gc2 += vf * d2
+                    if FORCE:
+                        coef = 0.0
+                        if WALLS_IN_PRESSURE or not wall:
+                            if KONE:
+                                coef += pressure_pair(p_rho_k1_a, 1.0, p_rho_k1[b], 1.0, m_b, fr)
+                            else:
+                                coef += pressure_pair(p_rho_k1_a, rho_km1_a, p_rho_k1[b],
+                                                      rho_km1[b], m_b, fr)
+                        if VISC:
+                            if MIRROR and wall:
+                                dn = d0 * wall_n[b, 0] + d1 * wall_n[b, 1]
+                                if THREE:
+                                    dn += d2 * wall_n[b, 2]
+                                beta = mirror_factor(dn - wall_d[b], wall_d[b], d_min)
+                                w0 = beta * (va0 - u[b, 0])
+                                w1 = beta * (va1 - u[b, 1])
+                                w2 = beta * (va2 - u[b, 2]) if THREE else 0.0
+                            else:
+                                w0 = va0 - u_visc[b, 0]
+                                w1 = va1 - u_visc[b, 1]
+                                w2 = va2 - u_visc[b, 2] if THREE else 0.0
+                            if MORRIS:
+                                cm = visc_scale * viscous_morris_pair(nu, m_b, rho_a, rho[b], fr)
+                                ax0 += cm * w0
+                                ax1 += cm * w1
+                                if THREE:
+                                    ax2 += cm * w2
+                            else:
+                                uvx = w0 * d0 + w1 * d1
+                                if THREE:
+                                    uvx += w2 * d2
+                                coef += visc_scale * viscous_pair(nu, m_b, rho_a, rho[b], uvx,
+                                                                  r2s, fr, DIM)
+                        if LJ and wall:
+                            coef += wall_pair(r2s, r0, D)
+                        ax0 += coef * d0
+                        ax1 += coef * d1
+                        if THREE:
+                            ax2 += coef * d2
+                        if STRESS:
+                            mf = m_b * fr
+                            t0 += mf * d0
+                            t1 += mf * d1
+                            if THREE:
+                                t2 += mf * d2
+                            s_b = u_shift[b, 0] * d0 + u_shift[b, 1] * d1
+                            if THREE:
+                                s_b += u_shift[b, 2] * d2
+                            c_b = transport_stress_pair(m_b, inv_rho[b], s_b, fr)
+                            ax0 += c_b * u[b, 0]
+                            ax1 += c_b * u[b, 1]
+                            if THREE:
+                                ax2 += c_b * u[b, 2]
+                if STRESS:   # the a-part of the stress: u_a (δu_a·T_a) / ρ_a
+                    c_a = sa0 * t0 + sa1 * t1
                     if THREE:
-                        gc2 += vf * d2
+                        c_a += sa2 * t2
+                    c_a *= inv_rho[a]
+                    ax0 += c_a * ua0
+                    ax1 += c_a * ua1
+                    if THREE:
+                        ax2 += c_a * ua2
                 if FORCE:
-                    coef = 0.0
-                    if WALLS_IN_PRESSURE or not wall:
-                        if KONE:
-                            coef += pressure_pair(p_rho_k1_a, 1.0, p_rho_k1[b], 1.0, m_b, fr)
-                        else:
-                            coef += pressure_pair(p_rho_k1_a, rho_km1_a, p_rho_k1[b], rho_km1[b], m_b, fr)
-                    if VISC:
-                        if MIRROR and wall:
-                            dn = d0 * wall_n[b, 0] + d1 * wall_n[b, 1]
-                            if THREE:
-                                dn += d2 * wall_n[b, 2]
-                            beta = mirror_factor(dn - wall_d[b], wall_d[b], d_min)
-                            w0 = beta * (va0 - u[b, 0])
-                            w1 = beta * (va1 - u[b, 1])
-                            w2 = beta * (va2 - u[b, 2]) if THREE else 0.0
-                        else:
-                            w0 = va0 - u_visc[b, 0]
-                            w1 = va1 - u_visc[b, 1]
-                            w2 = va2 - u_visc[b, 2] if THREE else 0.0
-                        if MORRIS:
-                            cm = visc_scale * viscous_morris_pair(nu, m_b, rho_a, rho[b], fr)
-                            ax0 += cm * w0
-                            ax1 += cm * w1
-                            if THREE:
-                                ax2 += cm * w2
-                        else:
-                            uvx = w0 * d0 + w1 * d1
-                            if THREE:
-                                uvx += w2 * d2
-                            coef += visc_scale * viscous_pair(nu, m_b, rho_a, rho[b], uvx,
-                                                              r2s, fr, DIM)
-                    if LJ and wall:
-                        coef += wall_pair(r2s, r0, D)
-                    ax0 += coef * d0
-                    ax1 += coef * d1
+                    acc[a, 0] = ax0
+                    acc[a, 1] = ax1
                     if THREE:
-                        ax2 += coef * d2
-                    if STRESS:
-                        mf = m_b * fr
-                        t0 += mf * d0
-                        t1 += mf * d1
-                        if THREE:
-                            t2 += mf * d2
-                        s_b = u_shift[b, 0] * d0 + u_shift[b, 1] * d1
-                        if THREE:
-                            s_b += u_shift[b, 2] * d2
-                        c_b = transport_stress_pair(m_b, inv_rho[b], s_b, fr)
-                        ax0 += c_b * u[b, 0]
-                        ax1 += c_b * u[b, 1]
-                        if THREE:
-                            ax2 += c_b * u[b, 2]
-            if STRESS:   # the a-part of the stress: u_a (δu_a·T_a) / ρ_a
-                c_a = sa0 * t0 + sa1 * t1
-                if THREE:
-                    c_a += sa2 * t2
-                c_a *= inv_rho[a]
-                ax0 += c_a * ua0
-                ax1 += c_a * ua1
-                if THREE:
-                    ax2 += c_a * ua2
-            if FORCE:
-                acc[a, 0] = ax0
-                acc[a, 1] = ax1
-                if THREE:
-                    acc[a, 2] = ax2
-            if DRHO:
-                drho[a] = (dr if KONE else dr * rho_a ** (1.0 - k)) + delta_dc * dd
-            if GRADC:
-                grad_c[a, 0] = gc0
-                grad_c[a, 1] = gc1
-                if THREE:
-                    grad_c[a, 2] = gc2
+                        acc[a, 2] = ax2
+                if DRHO:
+                    drho[a] = (dr if KONE else dr * rho_a ** (1.0 - k)) + delta_dc * dd
+                if GRADC:
+                    grad_c[a, 0] = gc0
+                    grad_c[a, 1] = gc1
+                    if THREE:
+                        grad_c[a, 2] = gc2
 
     return sweep_variant
 
@@ -375,7 +388,8 @@ def sweep(particles: SweepParticles, pairs, params: PairParams, *, kernel,
           acc: np.ndarray | None = None, drho: np.ndarray | None = None,
           grad_c: np.ndarray | None = None) -> None:
     """The fused gather over the neighbours of every fluid particle a < n_fluid: a ``prange``
-    over fluid particles, no atomics, written once. What is given selects a compiled variant
+    over ranges of fluid rows of about equal work (``pairs``, from :func:`gather_pairs`), no
+    atomics, each row written once. What is given selects a compiled variant
     (:class:`SweepSpec`) in which absent terms cost nothing. ``pairs`` a
     :class:`~sphsim.paironce.PairOnceList` instead of :class:`Pairs`: the same sums with each
     fluid–fluid pair evaluated once (:mod:`sphsim.paironce`), equal at round-off.

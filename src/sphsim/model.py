@@ -24,10 +24,10 @@ from numba import njit, prange
 from . import kernels as _kernels
 from .config import ConfigError
 from .eos import Tait, tait_pressure
-from .forces import (MirrorGeometry, PairParams, Pairs, SweepParticles, particle_factors,
+from .forces import (MirrorGeometry, PairParams, SweepParticles, gather_pairs, particle_factors,
                      sweep, viscous_lattice_factor)
 from .neighbors import NeighborList, find_neighbors, min_image, periodic_lengths
-from .paironce import BLOCK, pair_once_list
+from .paironce import BLOCK, PairOnceList, pair_once_list
 from .state import ParticleState
 from .threads import streaming_parallel
 from .walls import WallModel, fluid_rows_of_walls, get_model
@@ -206,7 +206,7 @@ class WCSPH:
         self.n_builds = 0
         self.moving_walls = False   # set by the integrator when a solid changes position
         self._p_rho_k1 = self._u_visc = self._u_adv = None
-        self._pair_once = self._pair_once_of = None
+        self._pairs_now = self._pairs_of = None   # the list in the sweep's form, and its key
         self._wall_rows = self._wall_rows_of = None
 
     # -- neighbours -----------------------------------------------------------------------
@@ -289,14 +289,16 @@ class WCSPH:
         """The current neighbour list in the form :attr:`sweep` traverses: the CSR list, or
         its :class:`~sphsim.paironce.PairOnceList`, made once per list build."""
         nl = self.neighbors
-        if self.traversal == "gather":
-            return Pairs(offsets=nl.offsets, indices=nl.indices)
-        key = (id(nl), self.n_builds, state.n_fluid)
-        if self._pair_once_of != key:
-            self._pair_once = pair_once_list(nl.offsets, nl.indices, state.n_fluid,
-                                             BLOCK[self.dim], reuse=self._pair_once)
-            self._pair_once_of = key
-        return self._pair_once
+        key = (id(nl), self.n_builds, state.n_fluid, self.traversal)
+        if self._pairs_of != key:
+            if self.traversal == "gather":
+                self._pairs_now = gather_pairs(nl.offsets, nl.indices, state.n_fluid)
+            else:
+                old = self._pairs_now if isinstance(self._pairs_now, PairOnceList) else None
+                self._pairs_now = pair_once_list(nl.offsets, nl.indices, state.n_fluid,
+                                                 BLOCK[self.dim], reuse=old)
+            self._pairs_of = key
+        return self._pairs_now
 
     def wall_rows(self, state) -> NeighborList:
         """The wall particles' fluid neighbours (:func:`sphsim.walls.fluid_rows_of_walls`),

@@ -1,7 +1,7 @@
 """How many threads a run steps with: the faster count, measured while it runs.
 
-The sweeps are a ``prange`` over particles split evenly between threads, so a step lasts
-as long as its slowest thread: when the host takes a core away (another process, a noisy
+The sweeps are a ``prange`` over ranges of particles of about equal work, split evenly
+between threads, so a step lasts as long as its slowest thread: when the host takes a core away (another process, a noisy
 neighbour), two threads sharing one core make every step *slower* than one thread would
 (docs/performance.md, "Threads"). Results do not depend on the thread count — every particle's sums are
 gathered by one thread in the same neighbour order — so the count can change at any step

@@ -185,14 +185,14 @@ def fluid_rows_of_walls(nl: NeighborList, n_fluid: int,
                         reuse: NeighborList | None = None) -> NeighborList:
     """The wall rows of ``nl`` with their fluid neighbours only, in the list's order; the
     fluid rows empty. The wall state (both models) sums over a wall particle's fluid
-    neighbours: in a tank most wall particles see no fluid and most of a wall row's
-    neighbours are walls, which the full rows would make every evaluation read and skip.
-    Made once per neighbour search (:meth:`sphsim.model.WCSPH.wall_rows`); the sums over
-    it equal those over ``nl`` bit for bit (same terms, same order). Its ``tasks`` cut the
-    wall rows into ranges of equal work: the walls next to the fluid are a few of them,
-    often all at one end of the wall rows, which an even split of the rows would give to
-    one thread. ``reuse``: a list this
-    one replaces (its arrays are overwritten where they fit)."""
+    neighbours: in a tank most wall particles see no fluid and most of a full wall row's
+    neighbours are walls (the serial solver's search leaves them out already, the
+    processes' lists of :mod:`sphsim.parallel` do not). Made once per neighbour search
+    (:meth:`sphsim.model.WCSPH.wall_rows`); the sums over it equal those over ``nl`` bit
+    for bit (same terms, same order). Its ``tasks`` cut the wall rows into ranges of equal
+    work: the walls next to the fluid are few, often all at one end of the wall rows,
+    which an even split of the rows would give to one thread. ``reuse``: a list this one
+    replaces (its arrays are overwritten where they fit)."""
     n = nl.offsets.shape[0] - 1
     if reuse is not None and reuse.offsets.shape == (n + 1,):
         offsets = reuse.offsets
