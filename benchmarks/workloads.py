@@ -5,8 +5,9 @@
 - ``taylor_green``: 2D periodic Taylor–Green, about n particles, h = 1.5 dx, Wendland C2
   (support radius 3 dx), no shifting;
 - ``cavity``: the lid-driven cavity in its default (most accurate) configuration, nx = n;
-- ``dam_break3d``: the 3D dam break in its default configuration, nx = n across the column
-  (three wall particles to each fluid one at nx = 30);
+- ``dam_break``, ``dam_break3d``: the 2D and the 3D dam break in their default
+  configurations, nx = n across the column (in 3D three wall particles to each fluid one
+  at nx = 30);
 - ``box3d``: a 3D periodic box of about n particles, random velocities (standard deviation
   0.1, c0 = 10),
   h = 1.5 dx.

@@ -329,6 +329,8 @@ def _full_ends(order, start, n_full):
     return out
 
 
+# (14 arguments: one particle's position and one run's shift as scalars, as the sweep's
+# candidate loop holds them; inlined into it)
 @njit(cache=True, inline="always")
 def _scan(xs, i0, i1, xa0, xa1, xa2, s0, s1, s2, r2max, buf, m, fill, three):
     """Candidates i0 … i1 − 1 (sorted positions) of a particle at (xa0, xa1, xa2) seen
@@ -415,6 +417,7 @@ _sweep_cells_2d = _make_sweep_cells(False)
 _sweep_cells_3d = _make_sweep_cells(True)
 
 
+# (14 arguments: the kernel's, passed through to the variant of the dimension)
 def _sweep_cells(xs, L, ncell, sub, r2max, order, start, full_end, n_full, counts, offsets,
                  indices, fill, tasks):
     """:func:`_make_sweep_cells`'s variant for the dimension of ``ncell``."""
