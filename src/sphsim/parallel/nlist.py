@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..neighbors import (NeighborList, _bin, _counting_sort, _sorted_coords, _stencil,
+from ..neighbors import (NeighborList, _bin, _counting_sort, _scan, _sorted_coords, _stencil,
                          grid_for_bounds, _SUB)
 
 __all__ = ["local_rows", "global_grid"]
@@ -66,19 +66,8 @@ def _rows(xs, L, ncell, sub, r2max, start, qslots, qcells, locals_of_slot, count
             xa2 = xs[2, p]
             m = 0
             for r in range(nrun):
-                s0 = sh[r, 0]
-                s1 = sh[r, 1]
-                s2 = sh[r, 2]
-                for i in range(start[lo_c[r]], start[hi_c[r] + 1]):
-                    dx0 = (xa0 - xs[0, i]) + s0
-                    dx1 = (xa1 - xs[1, i]) + s1
-                    r2 = dx0 * dx0 + dx1 * dx1
-                    if three:
-                        dx2 = (xa2 - xs[2, i]) + s2
-                        r2 += dx2 * dx2
-                    if fill:
-                        buf[m] = i
-                    m += r2 < r2max
+                m = _scan(xs, start[lo_c[r]], start[hi_c[r] + 1], xa0, xa1, xa2, sh[r, 0],
+                          sh[r, 1], sh[r, 2], r2max, buf, m, fill, three)
             if fill:
                 o = qoff[q]
                 for t in range(m):
