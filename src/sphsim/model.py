@@ -26,7 +26,8 @@ from .config import ConfigError
 from .eos import Tait, tait_pressure
 from .forces import (MirrorGeometry, PairParams, SweepParticles, gather_pairs, particle_factors,
                      sweep, viscous_lattice_factor)
-from .neighbors import NeighborList, find_neighbors, min_image, periodic_lengths
+from .neighbors import (NeighborList, equal_work_ranges, find_neighbors, min_image,
+                        periodic_lengths)
 from .paironce import BLOCK, PairOnceList, pair_once_list
 from .state import ParticleState
 from .threads import streaming_parallel
@@ -301,12 +302,22 @@ class WCSPH:
         return self._pairs_now
 
     def wall_rows(self, state) -> NeighborList:
-        """The wall particles' fluid neighbours (:func:`sphsim.walls.fluid_rows_of_walls`),
-        made once per list build: the rows the wall models gather over."""
+        """The wall particles' fluid neighbours, made once per list build: the rows the
+        wall models gather over. The search's own wall rows where it listed only their
+        fluid neighbours (``n_full`` = n_fluid), with ranges of equal work; else
+        :func:`sphsim.walls.fluid_rows_of_walls` (the full rows of the processes' lists)."""
         nl = self.neighbors
-        key = (id(nl), self.n_builds, state.n_fluid)
+        nf = state.n_fluid
+        key = (id(nl), self.n_builds, nf)
         if self._wall_rows_of != key:
-            self._wall_rows = fluid_rows_of_walls(nl, state.n_fluid, reuse=self._wall_rows)
+            if nl.n_full == nf:
+                self._wall_rows = NeighborList(
+                    offsets=nl.offsets, indices=nl.indices, radius=nl.radius, box=nl.box,
+                    tasks=equal_work_ranges(nl.offsets, nf, state.n), n_full=nf)
+            else:
+                prev = self._wall_rows
+                reuse = prev if prev is not None and prev.n_full is None else None
+                self._wall_rows = fluid_rows_of_walls(nl, nf, reuse=reuse)
             self._wall_rows_of = key
         return self._wall_rows
 

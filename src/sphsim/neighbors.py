@@ -94,7 +94,9 @@ class NeighborList:
 
     ``radius`` is the search radius, ``box`` the periodic lengths (d,) (0 = open);
     ``tasks``, where a list is made for a parallel loop over some of its rows, the bounds
-    of ranges of those rows of about equal work (:func:`equal_work_ranges`).
+    of ranges of those rows of about equal work (:func:`equal_work_ranges`); ``n_full``,
+    where known, the row from which on a row lists only its neighbours below it
+    (:func:`find_neighbors`).
     """
 
     offsets: np.ndarray
@@ -102,6 +104,7 @@ class NeighborList:
     radius: float
     box: np.ndarray
     tasks: np.ndarray | None = None
+    n_full: int | None = None
 
     @property
     def n_pairs(self) -> int:
@@ -468,7 +471,8 @@ def find_neighbors(x: np.ndarray, radius: float, box=None,
     indices = reuse_indices(None if reuse is None else reuse.indices, n_pairs, np.int32)
     _sweep_cells(xs, L, ncell, _SUB, r2, order, start, full_end, n_full, none, offsets,
                  indices, True, tasks)
-    return NeighborList(offsets=offsets, indices=indices, radius=float(radius), box=L)
+    return NeighborList(offsets=offsets, indices=indices, radius=float(radius), box=L,
+                        n_full=n_full)
 
 
 def reuse_indices(old: np.ndarray | None, n: int, dtype) -> np.ndarray:
