@@ -21,10 +21,12 @@ Both programs run the lid-driven cavity at Re = 100 with nx × nx fluid particle
   the support (``--pysph-ghost-layers 3``, the default), so that both programs step the same
   lattice of particles; 0 keeps all the example makes: 5 layers (6 on two sides at nx = 50),
   none of them beyond the third reached by any fluid particle.
-- sphsim: its default (most accurate) cavity configuration — Wendland C2 at h = 1.5 dx, the
-  same support radius 3 dx, so the same neighbours per particle (``--sphsim-kernel
-  default``); or (``--sphsim-kernel quintic``) with PySPH's kernel and h as well,
-  ``kernel = quintic_spline`` and ``h_over_dx = 1`` (δt then the same as PySPH's). Both are
+- sphsim: its cavity with the same support radius 3 dx, so the same neighbours per particle:
+  Wendland C2 at h = 1.5 dx with Adami walls alone (``--sphsim-kernel wendland``, the
+  default here; the case's own default, h = 2 dx with the wall backstop, has support 4 dx,
+  1.8 × the pairs and a fourth wall layer); or (``--sphsim-kernel quintic``) with PySPH's
+  kernel and h as well, ``kernel = quintic_spline`` and ``h_over_dx = 1`` (δt then the same
+  as PySPH's). Both are
   compared per step (the same number of steps, the same particles); stepped by the integrator
   ``sphsim run`` uses (Störmer–Verlet with the case's particle shifting), without the
   per-step health check and output; ``NUMBA_NUM_THREADS=n``.
@@ -74,7 +76,9 @@ nx, steps, kernel = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
 t0 = time.perf_counter()
 over = {"nx": nx}
 if kernel == "quintic":
-    over.update(kernel="quintic_spline", h_over_dx=1.0)
+    over.update(kernel="quintic_spline", h_over_dx=1.0, wall_backstop=False)
+else:  # Wendland C2 with PySPH's support radius, 3 dx
+    over.update(h_over_dx=1.5, wall_backstop=False)
 mod, cfg = configure("cavity", overrides=over)
 s = mod.build(cfg)
 st = s.state
@@ -182,13 +186,21 @@ def _child(cmd, env, cwd=None) -> dict:
     return r
 
 
-def _env(threads: int) -> dict:
-    env = dict(os.environ)
-    env.update(NUMBA_NUM_THREADS=str(threads), OMP_NUM_THREADS=str(threads))
+def child_env(**extra: str) -> dict:
+    """The environment of a timed child process, either program's: this one's, with
+    ``extra``, less ``PYTHONDONTWRITEBYTECODE``. With it set (as some sandboxes do), every
+    start recompiles each imported module's source, about 1.5 s of a short run's start-up
+    here, for both programs; a Python install as users have it caches the bytecode."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(extra)
     return env
 
 
-SPHSIM_KERNEL = "default"
+def _env(threads: int) -> dict:
+    return child_env(NUMBA_NUM_THREADS=str(threads), OMP_NUM_THREADS=str(threads))
+
+
+SPHSIM_KERNEL = "wendland"
 
 
 def run_sphsim(nx: int, steps: int, threads: int) -> dict:
@@ -234,9 +246,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--threads", type=_ints, default=[1, 2], help="thread counts (1,2)")
     ap.add_argument("--pysph-ghost-layers", type=int, default=3,
                     help="PySPH solid layers kept (3: as sphsim; 0: all the example makes)")
-    ap.add_argument("--sphsim-kernel", choices=("default", "quintic"), default="default",
-                    help="sphsim's cavity: its default (Wendland C2, h = 1.5 dx) or PySPH's "
-                         "quintic spline at h = dx; support 3 dx either way")
+    ap.add_argument("--sphsim-kernel", choices=("wendland", "quintic"), default="wendland",
+                    help="sphsim's cavity: Wendland C2 at h = 1.5 dx, or PySPH's quintic "
+                         "spline at h = dx; support 3 dx and Adami walls either way")
     ap.add_argument("--install-only", action="store_true", help="(re)install PySPH and stop")
     ap.add_argument("--json", default=None, metavar="PATH",
                     help="write the record here (a run without --quick writes "
@@ -278,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
         print("vs_pysph: interrupted", file=sys.stderr)
         return 130
     print()
-    sk = ("its default, Wendland C2 at h = 1.5 dx" if a.sphsim_kernel == "default"
+    sk = ("Wendland C2 at h = 1.5 dx" if a.sphsim_kernel == "wendland"
           else "quintic spline at h = dx")
     print(f"sphsim vs PySPH {PYSPH.split('==')[1]}: lid-driven cavity, Re = 100; PySPH quintic "
           f"spline at h = dx, sphsim {sk} (support 3 dx for both); {a.steps} steps after 1 "

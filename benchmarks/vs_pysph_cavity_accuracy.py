@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import subprocess
 import sys
 import tempfile
@@ -48,7 +47,7 @@ def run(nx: int, re: float, tf: float, threads: int, tmp: Path) -> dict:
     cmd = [str(vs_pysph.ENV_PY), str(DRIVER), str(out), "--window", "1.0", "--nx", str(nx),
            "--re", str(re), "--tf", str(tf), "--pfreq", str(pfreq),
            "--final-pfreq", str(final_pfreq), "-d", str(tmp / "run")]
-    env = dict(os.environ)
+    env = vs_pysph.child_env()
     if threads > 1:
         cmd.append("--openmp")
         env["OMP_NUM_THREADS"] = str(threads)

@@ -16,7 +16,12 @@ own (its post-processing: the largest x of any fluid particle, over a) and sphsi
 largest x of the fluid connected to the column, links of 1.5 dx:
 :func:`sphsim.cases.dam_break.front`). The example's column starts at x = dx … a + dx (its
 fluid block is shifted by dx off the wall), so its front starts at Z/a = 1.03; nothing is
-corrected for that.
+corrected for that on the raw clock.
+
+On Martin & Moyce's own clock (:func:`sphsim.cases.dam_break.on_their_clock`, the score of
+sphsim's dam-break validation): each front's time shifted so that it reaches Z = 1.44 at
+T = 1.19 (their normalisation), then RMS and max relative error over Table 2's rows with
+1.43 ≤ T ≤ 3.33, and the shift itself.
 """
 from __future__ import annotations
 
@@ -33,7 +38,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import vs_pysph  # noqa: E402  (the PySPH environment and its installer)
 
-from sphsim.cases.dam_break import front, front_error  # noqa: E402
+from sphsim.cases.dam_break import front, front_error, on_their_clock  # noqa: E402
 
 DRIVER = HERE / "vs_pysph" / "pysph_dam_break.py"
 G, A = 9.81, 1.0     # the example's gravity and column width (fluid_column_width)
@@ -55,7 +60,9 @@ def run(scheme: str, tf: float, tmp: Path) -> dict:
     z_conn = np.array([front(np.c_[x, y], dx) for x, y in zip(d["x"], d["y"])]) / A
     return {"scheme": scheme, "n": d["x"].shape[1], "frames": len(T), "T_end": float(T[-1]),
             "secs": float(d["run_seconds"]), "Z0": float(z_max[0]),
-            "max": front_error(T, z_max), "connected": front_error(T, z_conn)}
+            "max": front_error(T, z_max), "connected": front_error(T, z_conn),
+            "their_clock_max": on_their_clock(T, z_max),
+            "their_clock_connected": on_their_clock(T, z_conn)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -94,7 +101,20 @@ def main(argv: list[str] | None = None) -> int:
         m, c = r["max"], r["connected"]
         print(f"{r['scheme']:<8}{m['n_points']:>7}{r['Z0']:>7.3f}{_cell(m):>18}"
               f"{_cell(c):>20}")
+    print()
+    print("On their clock (shifted to Z = 1.44 at T = 1.19), Table 2, 1.43 ≤ T ≤ 3.33: "
+          "RMS (max) relative front error [shift]")
+    head = f"{'scheme':<8}{'points':>7}{'largest x':>26}{'connected front':>26}"
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        m, c = r["their_clock_max"], r["their_clock_connected"]
+        print(f"{r['scheme']:<8}{m['n_points']:>7}{_shifted(m):>26}{_shifted(c):>26}")
     return 0
+
+
+def _shifted(e: dict) -> str:
+    return f"{_cell(e)} [{e['shift']:+.3f}]"
 
 
 def _cell(e: dict) -> str:

@@ -1,7 +1,7 @@
 """Time to an answer: the wall time sphsim and PySPH 1.0b2 need to bring the lid-driven cavity
 at Re = 100 to a given error, each at the resolutions it needs for it.
 
-    python benchmarks/vs_pysph_time_to_solution.py [--sphsim-nx 20,30,40,50,70]
+    python benchmarks/vs_pysph_time_to_solution.py [--sphsim-nx 12,16,20,30,40,50]
         [--pysph-nx 20,30,40,50] [--threads 1,2] [--tf 10] [--json PATH]
 
 The error is sphsim's primary cavity score (:func:`sphsim.cases.cavity_reference.
@@ -26,7 +26,6 @@ left out of the curve) — and the ratio PySPH / sphsim. An error below sphsim's
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import subprocess
@@ -53,7 +52,7 @@ def run_sphsim(nx: int, tf: float, threads: int) -> dict:
     from sphsim.cases.cavity_reference import fluid_score
     from sphsim.io import open_result
     with tempfile.TemporaryDirectory(prefix="tts_sphsim_") as tmp:
-        env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
+        env = vs_pysph.child_env(NUMBA_NUM_THREADS=str(threads))
         cmd = [sys.executable, "-m", "sphsim.cli", "run", "cavity", "--nx", str(nx),
                "--t-end", f"{tf:g}", "--threads", str(threads), "--out", tmp, "--overwrite",
                "--set", f"re={RE:g}"]
@@ -110,7 +109,7 @@ def time_to(curve: list[dict], e: float) -> float | None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sphsim-nx", type=_ints, default=[20, 30, 40, 50, 70])
+    ap.add_argument("--sphsim-nx", type=_ints, default=[12, 16, 20, 30, 40, 50])
     ap.add_argument("--pysph-nx", type=_ints, default=[20, 30, 40, 50])
     ap.add_argument("--threads", type=_ints, default=[1, 2])
     ap.add_argument("--tf", type=float, default=10.0)

@@ -211,3 +211,34 @@ def test_observed_order_from_the_coarser_runs_kept_rows(tmp_path):
     got = cavity._observed_order(here, 100.0, cfg, {"rms_u": 0.001, "rms_v": 0.002})
     assert got == "; observed order 2.00 / 1.00 from nx = 50"
     assert cavity._observed_order(here, 400.0, cfg, {"rms_u": 0.001, "rms_v": 0.002}) == ""
+
+
+def test_corner_sound_speed_from_the_stokes_corner_flow():
+    """The corner pressure behind the sound speed: Taylor's scraper in a 90° corner,
+    ψ = r f(θ), f = A sin θ + C θ sin θ + D θ cos θ, satisfies the walls' conditions
+    (f(0) = 0, f'(0) = −U on the moving wall, f = f' = 0 on the fixed one), and its
+    pressure μ |f' + f'''| / r peaks at 2.54 μ U / r, 3.59 μ U / dx at r = dx/√2."""
+    U, mu = 1.0, 1.0
+    D = U / (np.pi ** 2 / 4 - 1)
+    C = np.pi / 2 * D
+    A = -np.pi / 2 * C
+    th = np.linspace(0.0, np.pi / 2, 20001)
+    f = A * np.sin(th) + C * th * np.sin(th) + D * th * np.cos(th)
+    df = np.gradient(f, th, edge_order=2)
+    d3f = np.gradient(np.gradient(df, th, edge_order=2), th, edge_order=2)
+    assert abs(f[0]) < 1e-12 and abs(f[-1]) < 1e-12
+    assert df[0] == pytest.approx(-U, abs=1e-6) and abs(df[-1]) < 1e-6
+    peak = np.max(np.abs(df + d3f)[100:-100]) * mu          # × U / r
+    assert peak == pytest.approx(2.54, abs=0.005)
+    dx = 0.005
+    c0 = cavity.corner_sound_speed(0.01, U, dx)              # Re = 100, nx = 200
+    p_nearest = peak * 0.01 * U / (dx / np.sqrt(2))
+    assert p_nearest / c0 ** 2 == pytest.approx(cavity.CORNER_DENSITY, rel=0.01)
+
+
+@pytest.mark.parametrize("re,nx,c0", [(100, 50, 10.0), (100, 200, 15.47), (1000, 200, 10.0)])
+def test_cavity_sound_speed_is_10U_or_the_corners(re, nx, c0):
+    from sphsim.runner import configure
+    mod, cfg = configure("cavity", overrides={"nx": nx, "re": float(re)})
+    s = mod.build(cfg)
+    assert s.model.eos.c0 == pytest.approx(c0, abs=0.005)

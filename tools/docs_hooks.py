@@ -26,6 +26,7 @@ import datetime
 import json
 import logging
 import re
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -408,6 +409,12 @@ def _roofline(b: dict) -> list[str]:
                else ": the sweeps run near what this core allows."), ""]
 
 
+def _spread(values: list[float]) -> str:
+    """``median [min–max]`` of the repetitions of one row."""
+    v = sorted(values)
+    return f"{statistics.median(v):.3f} [{v[0]:.3f}–{v[-1]:.3f}]"
+
+
 def _peer_markdown() -> list[str]:
     """The side-by-side records, ``benchmarks/results/vs_*.json`` (``make bench-pysph``):
     each its own table with its command, date and machine."""
@@ -415,18 +422,18 @@ def _peer_markdown() -> list[str]:
     path = BENCH.parent / "vs_pysph.json"
     if path.exists():
         rec = json.loads(path.read_text())
-        m = rec.get("machine", {})
         rows = rec["benchmarks"]["vs_pysph"]["result"]
         out += ["### sphsim against PySPH 1.0b2 (`benchmarks/vs_pysph.py`, `make bench-pysph`)",
                 "", _record_line(rec) + " The lid-driven cavity at Re = 100, the same particles (fluid + wall) and "
-                "steps; median [min–max] of the alternated runs, M particle-steps/s.", "",
+                "steps (sphsim: Wendland C2 at h = 1.5 dx, Adami walls, the support 3 dx of "
+                "PySPH's quintic spline at h = dx); median [min–max] of the alternated runs, "
+                "M particle-steps/s.", "",
                 "| nx | threads | particles sphsim / PySPH | sphsim | PySPH | sphsim / PySPH |",
                 "|---|---|---|---|---|---|"]
         for r in rows:
-            s, p = r["sphsim_mpss"], r["pysph_mpss"]
+            s, p = (_spread(r[k]) for k in ("sphsim_mpss", "pysph_mpss"))
             out.append(f"| {r['nx']} | {r['threads']} | {r['particles'][0]:,} / "
-                       f"{r['particles'][1]:,} | {s[0]:.3f} [{s[1]:.3f}–{s[2]:.3f}] | "
-                       f"{p[0]:.3f} [{p[1]:.3f}–{p[2]:.3f}] | {r['ratio']:.2f} |")
+                       f"{r['particles'][1]:,} | {s} | {p} | {r['ratio']:.2f} |")
         out.append("")
     path = BENCH.parent / "vs_splishsplash.json"
     if path.exists():

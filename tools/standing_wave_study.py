@@ -24,6 +24,9 @@ oscillation (t ≥ 4.5 s), and its own gauge probe as its reference does.
     PYTHONPATH=src python tools/standing_wave_study.py [--nx 20] [--t-end 6]
         [--only NAME ...] [--sloshing RESULT_DIR]
 
+The variants ``periodic*`` run the wave in a channel of length 2L, periodic in x, with
+the bottom wall only (:func:`periodic_channel`): the same mode without side walls.
+
 The table in docs/free-surface-validation.md: ``--t-end 6`` (five periods) at nx = 20 for
 every variant, ``--nx 40 --t-end 6 --only base A_10``, and ``--sloshing`` on the stored
 result of ``sphsim validate examples/sloshing_tank.toml``. Each nx = 20 run takes about a
@@ -106,6 +109,42 @@ def clamp_walls(cfg, setup):
     setup.model.wall = ClampedAdami()
 
 
+def periodic_channel(cfg, setup):
+    """The same wave in a channel of length 2L, periodic in x, with the bottom wall only:
+    the mode cos kx (k = π/L) with no side walls. The lattice, its displacement, the
+    pressure and the wall model are the case's, over [0, 2L)."""
+    from sphsim.model import WCSPH
+    from sphsim.state import ParticleState
+    from sphsim.walls import box_walls, layers_for
+    m = setup.model
+    L, d, A, g, rho0 = cfg["L"], cfg["d"], cfg["A"], cfg["g"], cfg["rho0"]
+    dx = d / cfg["nx"]
+    x = lattice([0.0, 0.0], [2 * L, d], dx)
+    x += sw.displacement(x, d=d, A=A, L=L)
+    x[:, 0] %= 2 * L
+    rho = m.eos.density(sw.initial_pressure(x, rho0=rho0, g=g, d=d, A=A, L=L))
+    fluid = ParticleState(x=x, u=0.0, m=rho * dx * dx, rho=rho, p=m.eos.pressure(rho),
+                          kind=Kind.FLUID)
+    dxw = m.wall.wall_spacing * dx
+    walls = box_walls([0.0, 0.0], [2 * L, 1.2 * (d + A)], dxw,
+                      layers_for(m.kernel.radius(m.h), dxw),
+                      sides=["periodic", (True, False)], rho0=rho0)
+    setup.state = ParticleState.concat(fluid, walls)
+    setup.model = WCSPH(dim=2, h=m.h, dx=dx, eos=m.eos, nu=cfg["nu"], k=cfg["k"],
+                        kernel=cfg["kernel"], wall=cfg["wall"], body_acceleration=(0.0, -g),
+                        box=[2 * L, 0.0], density_diffusion=cfg["density_diffusion"],
+                        delta=cfg["delta"],
+                        viscosity_correction="lattice" if cfg["viscosity_correction"] else None)
+    setup.domain = None
+
+
+def periodic_shifted(cfg, setup):
+    """:func:`periodic_channel` with particle shifting, A = 1."""
+    from sphsim.shifting import Shifting
+    periodic_channel(cfg, setup)
+    setup.shifting = Shifting(A=1.0)
+
+
 # name: (--set overrides, hook(cfg, setup) applied to the built set-up or None, what)
 A10 = {"A": 0.01}   # the variants about the small wave, A = 0.4 dx at nx = 20
 
@@ -122,16 +161,24 @@ VARIANTS = {
     "A_37": ({"A": 0.037}, None, "A = 0.037, the sloshing run's free wave"),
     "h2": ({**A10, "h_over_dx": 2.0}, None, "A = 0.01, h = 2 dx"),
     "h2_A_37": ({"h_over_dx": 2.0, "A": 0.037}, None, "A = 0.037, h = 2 dx"),
+    "periodic": (A10, periodic_channel, "A = 0.01, periodic channel 2L, no side walls"),
+    "periodic_c0_2x": ({**A10, "c0": 44.2944}, periodic_channel,
+                       "A = 0.01, periodic channel, twice the sound speed"),
+    "periodic_k0": ({**A10, "k": 0.0}, periodic_channel, "A = 0.01, periodic channel, k = 0"),
+    "periodic_k2": ({**A10, "k": 2.0}, periodic_channel, "A = 0.01, periodic channel, k = 2"),
+    "periodic_shift": (A10, periodic_shifted, "A = 0.01, periodic channel, shifting A = 1"),
+    "periodic_A_5": ({"A": 0.005}, periodic_channel, "A = 0.005, periodic channel"),
 }
 
 
-def markers_mode(res, L: float, dx: float):
+def markers_mode(res, L: float, dx: float, span: float | None = None):
     """The first mode at x = 0 from the top particle of each column at frame 0, per frame:
     (t, mode, wall marker height), as sphsim.cases.standing_wave.surface (whose result
-    needs the case's config; this one reads any 2D result of a tank [0, L])."""
+    needs the case's config; this one reads any 2D result of a tank [0, L], or of a
+    channel [0, span) of whole wavelengths)."""
     f0 = res.frame(0)
     mk = sw.top_particles(f0["position"], np.nonzero(f0["kind"] == Kind.FLUID)[0], dx)
-    X = (np.arange(len(mk)) + 0.5) * L / len(mk)
+    X = (np.arange(len(mk)) + 0.5) * (span or L) / len(mk)
     wcos = 2.0 / len(mk) * np.cos(math.pi / L * X)
     t, mode, wall = [], [], []
     for i in range(res.n_frames):
@@ -169,16 +216,21 @@ def measure(path, *, L=1.0, d=0.5, g=9.81, after=0.0, xg=0.05) -> dict:
     res = open_result(path)
     dx, h = float(res.attrs["dx"]), float(res.attrs["h"])
     T = sw.period(g=g, L=L, d=d)
-    t, mode, wall = markers_mode(res, L, dx)
+    f0 = res.frame(0)
+    channel = float(f0["position"][f0["kind"] == Kind.FLUID, 0].max()) > 1.5 * L
+    t, mode, wall = markers_mode(res, L, dx, 2 * L if channel else None)
     sel = t >= after
     ts, ms = t[sel] - t[sel][0], mode[sel]
     fit = sw.fit_period(ts, ms, T)
     half = ts <= 0.5 * ts[-1]
     first = sw.fit_period(ts[half], ms[half], T)
     last = sw.fit_period(ts[~half], ms[~half], T)
-    tg, eta = gauge_series(res, xg, h, dx)
-    sg = tg >= after
-    Tg, tc = crossing_period(tg[sg], eta[sg])
+    if channel:    # (the gauge's kernel sum does not wrap around the periodic axis)
+        Tg, tc = math.nan, []
+    else:
+        tg, eta = gauge_series(res, xg, h, dx)
+        sg = tg >= after
+        Tg, tc = crossing_period(tg[sg], eta[sg])
     T_nl = sw.period(g=g, L=L, d=d, A=fit["amplitude"])
     return {"mode": fit["T"] / T - 1, "mode_zc": fit["T_zero"] / T - 1,
             "mode_nl": fit["T"] / T_nl - 1,

@@ -183,12 +183,20 @@ PEERS = [
     ("cavity_re100_nx100", "the same, nx = 100", "0.0025 / 0.0032 (0.006) {0.0036 / 0.0033} "
      "[0.0033 / 0.0037]", "1,970 s, 2 threads, the dense output included",
      "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 100`"),
+    ("cavity_re100", "the same example, nx = 50, t = 10, one thread, run alternately with "
+     "sphsim's cavity by the time-to-solution benchmark on an AMD EPYC host (sphsim: "
+     "0.0016 / 0.0017 in 29.4 s) [sphsim's primary score]", "[0.0063 / 0.0056]",
+     "257.5 s, 1 thread, the dense output included",
+     "`python benchmarks/vs_pysph_time_to_solution.py --threads 1`"),
     ("dam_break_adami", "PySPH 1.0b2 `dam_break_2d` as shipped, scheme `aha` (Adami walls), "
-     "dx = a/33; front = largest x [connected front]", "0.127 (0.171) [0.105 (0.128)]",
-     "87 s, 1 thread", "`python benchmarks/vs_pysph_dam_break.py`"),
+     "dx = a/33; front = largest x [connected front]: on Martin & Moyce's clock (shifted to "
+     "Z = 1.44 at T = 1.19), Table 2, 1.43 ≤ T ≤ 3.33, RMS (max) {shift}; raw clock, T ≤ 3",
+     "their clock 0.049 (0.068) [0.060 (0.077)] {+0.276}; raw 0.127 (0.171) [0.105 (0.128)]",
+     "131 s, 1 thread (AMD EPYC)", "`python benchmarks/vs_pysph_dam_break.py`"),
     ("dam_break_lj", "the same, scheme `wcsph` (Monaghan's WCSPH, artificial viscosity "
-     "α = 0.1, dynamic boundary particles)", "0.137 (0.165) [0.137 (0.165)]", "12 s, 1 thread",
-     "`python benchmarks/vs_pysph_dam_break.py`"),
+     "α = 0.1, dynamic boundary particles)",
+     "their clock 0.029 (0.041) [0.029 (0.041)] {+0.274}; raw 0.137 (0.165) [0.137 (0.165)]",
+     "30 s, 1 thread (AMD EPYC)", "`python benchmarks/vs_pysph_dam_break.py`"),
 ]
 
 

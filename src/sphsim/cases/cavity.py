@@ -1,10 +1,12 @@
 """cavity: the lid-driven cavity, the flagship (the method's §5 example).
 
-Unit square of fluid, L = U = ρ0 = 1, ν = 1/Re, c0 = 10 U (auto), Tait ξ = 1. Walls on all
-four sides; the top wall (y > 1, its corner blocks included) is the lid, a solid sliding
-along itself at U in +x (:mod:`sphsim.motion`, ``displace=False``): the wall velocity then
-depends on y only, is divergence-free, and puts no mass source into the density rate at the
-top corners. The run stops at ``t_end`` or when steady (:class:`SteadyKE`).
+Unit square of fluid, L = U = ρ0 = 1, ν = 1/Re, c0 = 10 U (auto; more at Re = 100 from
+nx ≈ 84 on, where the lid corner's pressure needs it: :func:`corner_sound_speed`), Tait
+ξ = 1. Walls on all four sides; the top wall (y > 1, its corner blocks included) is the
+lid, a solid sliding along itself at U in +x (:mod:`sphsim.motion`, ``displace=False``):
+the wall velocity then depends on y only, is divergence-free, and puts no mass source into
+the density rate at the top corners. The run stops at ``t_end`` or when steady
+(:class:`SteadyKE`).
 
 The scheme (each choice measured; the figures are in ``docs/cavity_validation.md``):
 h = 2 dx; Adami walls (extrapolated wall pressure, ghost velocity) with the Lennard-Jones
@@ -35,11 +37,9 @@ its wobble averages out over the window.
 """
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 import sys
-from importlib import resources
 
 import numpy as np
 
@@ -52,12 +52,14 @@ from ..state import Kind, ParticleState
 from ..walls import box_wall_geometry, box_walls, get_model, layers_for
 from . import (Setup, auto, check_kernel_range, choose_time_step, common_params, lattice,
                run_options, support_radius)
+from .cavity_reference import _against, converged, ghia
 
 NAME = "cavity"
 DESCRIPTION = "lid-driven cavity, unit square, lid at y = 1 (Ghia, Ghia & Shin 1982)"
 PARAMS = common_params(nx=50, t_end=10.0, h_over_dx=2.0, output_interval=0.1,
                        wall="adami", tait_xi=1.0, tait_C=-1.0,
-                       c0_doc="10 U, U = 1 the lid speed") + [
+                       c0_doc="10 U, U = 1 the lid speed, or more where the lid "
+                              "corner's pressure needs it (corner_sound_speed)") + [
     Param("re", 100.0, "float", "", "Reynolds number U L / ν", lo=0, lo_open=True),
     Param("shifting", 1.0, "float", "", "particle-shifting coefficient A (0 = off)", lo=0,
           hi=10),
@@ -85,54 +87,6 @@ PARAMS = common_params(nx=50, t_end=10.0, h_over_dx=2.0, output_interval=0.1,
           "validation: frames every this much simulated time within the last "
           "average_window, beside output_interval (0: none; see window_frames)", lo=0),
 ]
-
-
-def ghia(re: float):
-    """Ghia et al. (1982) centrelines at ``re`` ∈ {100, 400, 1000}: ((y, u), (x, v))."""
-    key = f"Re{int(re)}"
-    out = []
-    for name, coord in (("ghia1982_u_vertical_centreline.csv", "y"),
-                        ("ghia1982_v_horizontal_centreline.csv", "x")):
-        text = resources.files("sphsim.data").joinpath(name).read_text()
-        rows = [r for r in csv.DictReader(line for line in text.splitlines()
-                                          if not line.startswith("#"))]
-        if key not in rows[0]:
-            raise ValueError(f"Ghia et al. tabulate Re = 100, 400, 1000, not {re:g}")
-        c = np.array([float(r[coord]) for r in rows])
-        v = np.array([float(r[key]) for r in rows])
-        o = np.argsort(c)
-        out.append((c[o], v[o]))
-    return tuple(out)
-
-
-def converged(re: float):
-    """The converged incompressible solution at Ghia's interior points, or None where none
-    is packaged: ((y, u), (x, v)) from ``sphsim/data/cavity_fd_re<Re>.csv``, computed by
-    ``validation/reference/cavity_fd.py`` (second-order finite differences on grids up to
-    256² or 512², Richardson-extrapolated; the file's header says which). A second
-    reference beside Ghia's: it measures how far Ghia's 129² grid is from the solution of
-    the same problem (Re = 100: RMS 0.0025 U in u, 0.0051 U in v over the 15 + 15 points), so a run's error
-    against Ghia can be read as the run's own error or the reference's."""
-    f = resources.files("sphsim.data").joinpath(f"cavity_fd_re{int(re)}.csv")
-    if float(re) != int(re) or not f.is_file():
-        return None
-    rows = list(csv.DictReader(line for line in f.read_text().splitlines()
-                               if not line.startswith("#")))
-    out = []
-    for comp in "uv":
-        r = [x for x in rows if x["component"] == comp]
-        out.append((np.array([float(x["s"]) for x in r]),
-                    np.array([float(x["converged"]) for x in r])))
-    return tuple(out)
-
-
-def _against(s_pts, values, ref_s, ref_v):
-    """RMS and max of values − reference at the reference's points (matched by coordinate)."""
-    idx = [int(np.argmin(np.abs(s_pts - s))) for s in ref_s]
-    if not np.allclose(s_pts[idx], ref_s, atol=1e-4):
-        raise ValueError("converged reference not at Ghia's points")
-    e = values[idx] - ref_v
-    return float(np.sqrt(np.mean(e ** 2))), float(np.abs(e).max())
 
 
 class SteadyKE:
@@ -177,7 +131,11 @@ def box_setup(cfg: dict, dim: int, *, reference=None, leak_check: bool = False) 
     nu = 1.0 / cfg["re"]
     U = 1.0
     derived = {"dx": dx, "h": h, "nu": nu}
-    c0 = auto(cfg, derived, "c0", 10.0 * U, "10 U, U = 1 the lid speed (Mach 0.1)")
+    c0_corner = corner_sound_speed(nu, U, dx)
+    c0 = auto(cfg, derived, "c0", max(10.0 * U, c0_corner),
+              "10 U, U = 1 the lid speed (Mach 0.1)" if c0_corner <= 10.0 * U else
+              f"√(3.59 ν U / (ε dx)) = {c0_corner:.4g}, above 10 U: the lid corner's "
+              f"pressure at the nearest particle within ε = {CORNER_DENSITY:g} of ρ0 c0²")
     eos = Tait(rho0=1.0, c0=c0, xi=cfg["tait_xi"], C=cfg["tait_C"])
     wall = get_model(cfg["wall"])
     fluid = ParticleState.block(lattice([0] * dim, [1] * dim, dx), m=dx ** dim, rho=1.0)
@@ -204,6 +162,29 @@ def box_setup(cfg: dict, dim: int, *, reference=None, leak_check: bool = False) 
                  derived=derived, reference=reference, domain=domain,
                  stop_criteria=[(crit, EveryTime(cfg["steady_window"] / 10))],
                  motions=[lid_motion], final_output=final_output(cfg), **run_options(cfg))
+
+
+# the lid corner's largest density deviation that the sound speed allows (see
+# corner_sound_speed): a third of the health check's 10 % bound, so that the corner's
+# particles, whose density swings about this mean by up to half as much again, stay well
+# inside it
+CORNER_DENSITY = 0.03
+
+
+def corner_sound_speed(nu: float, U: float, dx: float) -> float:
+    """The sound speed at which the pressure of the lid's downstream corner stays within
+    :data:`CORNER_DENSITY` of ρ0 c0² at the fluid particle nearest the corner.
+
+    Where the moving lid meets a fixed wall, the Stokes flow of a 90° corner (Taylor's
+    scraper) has the pressure p = 2 μ U (C sin θ + D cos θ) / r, D = 1/(π²/4 − 1),
+    C = (π/2) D: at most 2.54 μ U / r, unbounded at the corner. The nearest particle of
+    the lattice sits at r = dx/√2, where p = 3.59 μ U / dx, and a weakly compressible fluid
+    carries it as a density deviation p / (ρ0 c0²) (Tait, ξ = 1): with c0 = 10 U, 7 % at
+    Re = 100 and nx = 200, where a particle caught in the corner then reaches the 10 %
+    health bound. Keeping it within ε takes c0² ≥ 3.59 ν U / (ε dx) (Morris et al. 1997's
+    viscous bound on c0, with the corner's length scale, the spacing); the case takes the
+    larger of this and 10 U."""
+    return math.sqrt(3.59 * nu * U / (CORNER_DENSITY * dx))
 
 
 def final_output(cfg: dict) -> tuple[float, float] | None:
@@ -495,4 +476,5 @@ VALIDATIONS = {
     # at nx = 50 the kinetic energy still rises 2 % from t = 30 to 35 and is flat from 35
     "cavity_re1000_t40": {"nx": 50, "re": 1000.0, "t_end": 40.0},
     "cavity_re1000_nx100": {"nx": 100, "re": 1000.0, "t_end": 40.0},
+    "cavity_re1000_nx200": {"nx": 200, "re": 1000.0, "t_end": 40.0},
 }

@@ -1,4 +1,5 @@
-"""The converged lid-driven cavity centrelines, and the primary score of a run against them.
+"""The lid-driven cavity's references — the converged centrelines, Ghia et al.'s (1982) table —
+and the primary score of a run against the converged solution.
 
 The reference is the steady incompressible solution of the unit-square cavity (lid speed
 U = 1 in +x on y = 1, ν = 1/Re, units of U and L), computed by
@@ -37,6 +38,54 @@ from importlib import resources
 import numpy as np
 
 from ..state import Kind
+
+
+def ghia(re: float):
+    """Ghia et al. (1982) centrelines at ``re`` ∈ {100, 400, 1000}: ((y, u), (x, v))."""
+    key = f"Re{int(re)}"
+    out = []
+    for name, coord in (("ghia1982_u_vertical_centreline.csv", "y"),
+                        ("ghia1982_v_horizontal_centreline.csv", "x")):
+        text = resources.files("sphsim.data").joinpath(name).read_text()
+        rows = [r for r in csv.DictReader(line for line in text.splitlines()
+                                          if not line.startswith("#"))]
+        if key not in rows[0]:
+            raise ValueError(f"Ghia et al. tabulate Re = 100, 400, 1000, not {re:g}")
+        c = np.array([float(r[coord]) for r in rows])
+        v = np.array([float(r[key]) for r in rows])
+        o = np.argsort(c)
+        out.append((c[o], v[o]))
+    return tuple(out)
+
+
+def converged(re: float):
+    """The converged incompressible solution at Ghia's interior points, or None where none
+    is packaged: ((y, u), (x, v)) from ``sphsim/data/cavity_fd_re<Re>.csv``, computed by
+    ``validation/reference/cavity_fd.py`` (second-order finite differences on grids up to
+    256² or 512², Richardson-extrapolated; the file's header says which). A second
+    reference beside Ghia's: it measures how far Ghia's 129² grid is from the solution of
+    the same problem (Re = 100: RMS 0.0025 U in u, 0.0051 U in v over the 15 + 15 points), so a run's error
+    against Ghia can be read as the run's own error or the reference's."""
+    f = resources.files("sphsim.data").joinpath(f"cavity_fd_re{int(re)}.csv")
+    if float(re) != int(re) or not f.is_file():
+        return None
+    rows = list(csv.DictReader(line for line in f.read_text().splitlines()
+                               if not line.startswith("#")))
+    out = []
+    for comp in "uv":
+        r = [x for x in rows if x["component"] == comp]
+        out.append((np.array([float(x["s"]) for x in r]),
+                    np.array([float(x["converged"]) for x in r])))
+    return tuple(out)
+
+
+def _against(s_pts, values, ref_s, ref_v):
+    """RMS and max of values − reference at the reference's points (matched by coordinate)."""
+    idx = [int(np.argmin(np.abs(s_pts - s))) for s in ref_s]
+    if not np.allclose(s_pts[idx], ref_s, atol=1e-4):
+        raise ValueError("converged reference not at Ghia's points")
+    e = values[idx] - ref_v
+    return float(np.sqrt(np.mean(e ** 2))), float(np.abs(e).max())
 
 REYNOLDS = (100, 400, 1000)
 BAND = 0.75            # half-width of the centreline band, in units of dx

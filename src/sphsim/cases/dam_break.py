@@ -373,7 +373,6 @@ def _unhealthy(u) -> str:
 def _shift_convergence(result_dir, cfg, shift) -> list[dict]:
     """The shift's change from the next coarser validation run of the same walls (a
     sibling result directory), where there is one: it must converge."""
-    from ..io import open_result
     coarser = None
     for name, over in VALIDATIONS.items():
         sib = result_dir.parent / name
