@@ -294,7 +294,6 @@ def test_splat_nearest_tiles_a_sheared_lattice():
     j, i = np.mgrid[0:64, 0:80]
     c = np.stack([i + 0.5, j + 0.5], -1).reshape(-1, 2)
     dist = np.linalg.norm(c[:, None, :] - xy[None, :, :], axis=-1)
-    nearest = dist.argmin(1)
     inner = dist.min(1) < 0.74 * d
     index = {tuple(c): k for k, c in enumerate(rgb)}
     painted = np.array([index.get(tuple(c), -1) for c in img.reshape(-1, 3)[inner]])
