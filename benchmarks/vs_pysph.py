@@ -26,10 +26,9 @@ Both programs run the lid-driven cavity at Re = 100 with nx × nx fluid particle
   default here; the case's own default, h = 2 dx with the wall backstop, has support 4 dx,
   1.8 × the pairs and a fourth wall layer); or (``--sphsim-kernel quintic``) with PySPH's
   kernel and h as well, ``kernel = quintic_spline`` and ``h_over_dx = 1`` (δt then the same
-  as PySPH's). Both are
-  compared per step (the same number of steps, the same particles); stepped by the integrator
-  ``sphsim run`` uses (Störmer–Verlet with the case's particle shifting), without the
-  per-step health check and output; ``NUMBA_NUM_THREADS=n``.
+  as PySPH's). Both are compared per step (the same number of steps, the same particles);
+  stepped by the integrator ``sphsim run`` uses (Störmer–Verlet with the case's particle
+  shifting), without the per-step health check and output; ``NUMBA_NUM_THREADS=n``.
 
 Timing, the same for both: set-up and compilation are excluded, then one warm-up step, then
 ``--steps`` steps timed with ``time.perf_counter`` (PySPH: a post-step callback stamps the
