@@ -221,6 +221,20 @@ def test_malformed_file_is_refused_with_one_line(tmp_path, capsys, label):
         assert re.search(rf"{re.escape(str(p))}:\d+", lines[0]), lines[0]
 
 
+def test_force_accepts_a_fixed_step_above_the_limit_in_a_case_file(tmp_path, capsys):
+    """``--force`` means run.accept_unstable_dt for a case file: a fixed dt twice the
+    acoustic limit is refused without it (exit 2, the limit named) and built with it."""
+    from sphsim.cli import main
+    p = write(tmp_path, TANK)
+    assert main(["check", str(p)]) == 0
+    limit = float(re.search(r"dt = ([0-9.e+-]+)", capsys.readouterr().out).group(1))
+    dt = f"run.dt={2.0 * limit:.6g}"
+    assert main(["check", str(p), "--set", dt]) == 2
+    assert "stability limit" in capsys.readouterr().err
+    assert main(["check", str(p), "--set", dt, "--force"]) == 0
+    assert f"dt = {2.0 * limit:.4g}" in capsys.readouterr().out
+
+
 def test_a_malformed_file_run_from_the_shell_is_one_line(tmp_path):
     p = write(tmp_path, MALFORMED["negative dx"][0])
     r = cli("run", p, "--out", tmp_path / "o")

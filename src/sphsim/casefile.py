@@ -420,6 +420,7 @@ class CaseFile(Case):
                     raise ConfigError(f"a case file sets its resolution by dx: --set "
                                       f"resolution.dx=VALUE (not --nx); {self.path} has dx = "
                                       f"{self.doc['resolution']['dx']}")
+                k = "run." + k if k == "accept_unstable_dt" else k   # --force's key, in [run]
                 _set_dotted(doc, k, v, self.r)
         if any(layers):
             _check_schema(doc, self.r)
