@@ -188,6 +188,12 @@ PEERS = [
      "0.0016 / 0.0017 in 29.4 s) [sphsim's primary score]", "[0.0063 / 0.0056]",
      "257.5 s, 1 thread, the dense output included",
      "`python benchmarks/vs_pysph_time_to_solution.py --threads 1`"),
+    ("cavity_re100_nx100", "the same, nx = 100, one thread, after sphsim's cavity at nx = 100 "
+     "on the same AMD EPYC host, each beside one other one-thread job (sphsim: 0.0008 / "
+     "0.0008 in 292 s) [sphsim's primary score]", "[0.0033 / 0.0037]",
+     "2,131 s, 1 thread, the dense output included",
+     "`python benchmarks/vs_pysph_time_to_solution.py --threads 1 --sphsim-nx 100 "
+     "--pysph-nx 100`"),
     ("dam_break_adami", "PySPH 1.0b2 `dam_break_2d` as shipped, scheme `aha` (Adami walls), "
      "dx = a/33; front = largest x [connected front]: on Martin & Moyce's clock (shifted to "
      "Z = 1.44 at T = 1.19), Table 2, 1.43 ≤ T ≤ 3.33, RMS (max) {shift}; raw clock, T ≤ 3",
