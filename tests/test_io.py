@@ -378,6 +378,46 @@ def test_damaged_results_raise_one_line_errors(tmp_path):
     expect(out, "differ from the index", check_frames=True)
 
 
+def test_batched_listing(tmp_path):
+    """``list_every`` > 0: frames are listed by the first write that long after the last
+    rewrite, by sync() and by close(); the files are in place at once."""
+    w = ResultWriter(tmp_path, case="demo", dim=2, dx=0.1, h=0.13, config={},
+                     list_every=3600.0)
+    for i in range(3):
+        assert w.write_frame(make_state(i)) == i
+    assert w.n_frames == 3 and open_result(tmp_path).n_frames == 0
+    assert all((tmp_path / "frames" / f"{i:06d}.h5").is_file() for i in range(3))
+    w.sync()
+    r = open_result(tmp_path, check_frames=True)
+    assert r.n_frames == 3 and not r.complete
+    _, items = xdmf_references(tmp_path)
+    assert len(items) // 6 == 3
+    w.write_frame(make_state(3))
+    w.close()
+    r = open_result(tmp_path, check_frames=True)
+    assert r.n_frames == 4 and r.complete
+    for i in range(4):
+        assert_frame_is(r.frame(i), i)
+
+    out = tmp_path / "timed"
+    w = ResultWriter(out, case="demo", dim=2, dx=0.1, h=0.13, config={}, list_every=0.2)
+    w.write_frame(make_state(0))
+    time.sleep(0.25)
+    w.write_frame(make_state(1))                 # 0.25 s after the last rewrite: listed
+    assert open_result(out).n_frames == 2
+    w.write_frame(make_state(2))                 # at once after it: not yet
+    assert open_result(out).n_frames == 2
+    with pytest.raises(RuntimeError):            # an exception still lists what was written
+        with w:
+            raise RuntimeError("blew up")
+    r = open_result(out, check_frames=True)
+    assert r.n_frames == 3 and not r.complete
+    with pytest.raises(OutputError, match="list_every"):
+        ResultWriter(tmp_path / "bad", case="demo", dim=2, dx=0.1, h=0.13, config={},
+                     list_every=-1.0)
+    assert not (tmp_path / "bad").exists()
+
+
 # --------------------------------------------------------------------------- crash safety
 
 CHILD = textwrap.dedent("""
@@ -393,17 +433,19 @@ CHILD = textwrap.dedent("""
         return ParticleState(x=x, u=-x, m=1.0 + k, rho=1000.0 + i + k, p=i * k, kind=kind,
                              time=0.125 * i, step=10 * i)
 
-    out, fresh = sys.argv[1], sys.argv[2] == "fresh"
+    out, fresh, every = sys.argv[1], sys.argv[2] == "fresh", float(sys.argv[3])
     if fresh:
-        w = ResultWriter(out, case="crash", dim=2, dx=0.1, h=0.13, config={"k": 1})
+        w = ResultWriter(out, case="crash", dim=2, dx=0.1, h=0.13, config={"k": 1},
+                         list_every=every)
     else:
-        w = ResultWriter.resume(out)
+        w = ResultWriter.resume(out, list_every=every)
     print("ready", flush=True)
     i = w.n_frames
     while True:
         assert w.write_frame(make_state(i)) == i
         print("frame", i, flush=True)
         if i % 3 == 0:
+            w.sync()     # as a run does before each checkpoint
             write_checkpoint(out, make_state(i), meta={"frame": i})
             print("checkpoint", i, flush=True)
         i += 1
@@ -411,14 +453,18 @@ CHILD = textwrap.dedent("""
 
 
 @pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL (POSIX)")
-def test_sigkill_at_random_moments_loses_nothing_reported(tmp_path):
+@pytest.mark.parametrize("every", [0.0, 0.05])
+def test_sigkill_at_random_moments_loses_nothing_reported(tmp_path, every):
+    """With ``list_every`` = 0 every reported frame is listed after a kill; with listing
+    batched (0.05 s), every frame up to the last reported checkpoint is."""
     out = tmp_path / "run"
     env = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
     rng = random.Random(1234)
     frames_reported, checkpoint_reported, n_before = -1, -1, 0
     for kill in range(6):
         child = subprocess.Popen(
-            [sys.executable, "-c", CHILD, str(out), "fresh" if kill == 0 else "resume"],
+            [sys.executable, "-c", CHILD, str(out), "fresh" if kill == 0 else "resume",
+             str(every)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         assert child.stdout.readline() == "ready\n", child.stderr.read()
         time.sleep(rng.uniform(0.02, 0.35))
@@ -442,15 +488,18 @@ def test_sigkill_at_random_moments_loses_nothing_reported(tmp_path):
                 last = f["frames"][f"{n - 1:06d}"]
                 assert last.attrs["step"] == 10 * (n - 1)
         r = open_result(out, check_frames=True)
-        # every reported frame is there, plus at most one written but not yet reported
-        assert max(n_before, frames_reported + 1) <= r.n_frames
+        # every reported frame is there (batched: every one up to the last checkpoint),
+        # plus at most one written but not yet reported
+        surely = frames_reported if every == 0 else checkpoint_reported
+        assert max(n_before, surely + 1) <= r.n_frames
         assert r.n_frames <= max(n_before, frames_reported + 1) + 1
         n_before = r.n_frames
         assert not r.complete
         for i in range(r.n_frames):
             assert_frame_is(r.frame(i), i)
-        _, items = xdmf_references(out)  # parses; may lag the index by one frame
-        assert r.n_frames - 1 <= len(items) // 6 <= r.n_frames
+        _, items = xdmf_references(out)  # parses; may lag the index by one rewrite
+        low = r.n_frames - 1 if every == 0 else min(r.n_frames - 1, surely + 1)
+        assert low <= len(items) // 6 <= r.n_frames
         for _, file, _ in items:
             assert (out / file).is_file()
         if checkpoint_reported >= 0:

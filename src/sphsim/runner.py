@@ -28,6 +28,13 @@ from .simulation import EverySteps, EveryWall, ProgressPrinter
 __all__ = ["RunControl", "configure", "check_case", "run_case", "resume_case",
            "derived_lines", "run_record", "source_revision", "MAX_STEPS"]
 
+# The result's index is rewritten at most this often (seconds of wall time) while a run
+# writes frames, and before every checkpoint and at the end (ResultWriter's list_every):
+# a rewrite costs O(frames), and after every frame it would be most of a small run's
+# output time; a viewer following a run sees its frames at most this late.
+LIST_EVERY_S = 1.0
+
+
 @dataclass(kw_only=True)
 class RunControl:
     """How a run is driven, beside its case: progress lines (every ``progress_seconds`` of
@@ -159,7 +166,7 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
                           f"more than {MAX_STEPS:.0e}: check the parameters, or give --steps")
     writer = ResultWriter(Path(out_dir), case=mod.name, dim=setup.state.dim,
                           dx=setup.model.dx, h=setup.model.h, config=_recorded(cfg, setup),
-                          overwrite=overwrite)
+                          overwrite=overwrite, list_every=LIST_EVERY_S)
     meta = _checkpoint_meta(mod, cfg, setup.dt, setup.t_end, steps)
     return _drive(mod, cfg, setup, writer, meta, Path(out_dir), steps, ctl, fresh=True,
                   started=started)
@@ -240,7 +247,7 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
         print(f"sphsim: note: the run in {out} is already at step {state.step}, "
               f"t = {state.time:.6g}, past {end}: nothing to step (give {hint})",
               file=stream or sys.stderr)
-    writer = ResultWriter.resume(out)
+    writer = ResultWriter.resume(out, list_every=LIST_EVERY_S)
     writer.truncate_after_step(state.step)
     was = str(meta.get("vectors", ""))
     meta = _checkpoint_meta(mod, cfg, dt, setup.t_end, steps)
@@ -338,6 +345,7 @@ def _drive(mod, cfg, setup, writer, meta, out, steps, ctl: RunControl, *, fresh:
 
     def checkpoint(s):
         s.integrator.sync(s.state)
+        writer.sync()   # every frame before the checkpoint listed: a resume finds them
         write_checkpoint(out, s.state, meta=meta)
 
     if ctl.checkpoint_every:

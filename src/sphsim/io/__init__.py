@@ -8,7 +8,7 @@ and :mod:`~sphsim.io.checkpoints`; this package is their one public surface.
 
 Layout of an output directory ``DIR``::
 
-    DIR/result.h5          the index: small, rewritten after every frame
+    DIR/result.h5          the index: small, rewritten as frames are added
         attrs   case (str), dim (int), dx, h (float), config (JSON str), sphsim_version,
                 format = "sphsim-result-1", n_frames (int), complete (bool)
         frames/000000 ...  one h5py ExternalLink per frame -> "frames/NNNNNN.h5:/"
@@ -34,7 +34,10 @@ does not rely on that lookup: it opens the frame files itself. ParaView opens
 it, but it is not the active vector array, so glyphs need a Calculator first.
 
 Crash safety: a kill (even SIGKILL, at any instant) leaves ``result.h5`` readable, listing
-every frame whose :meth:`ResultWriter.write_frame` had returned. Why:
+every frame whose :meth:`ResultWriter.write_frame` had returned — with ``list_every`` > 0
+(what ``sphsim run`` uses: a rewrite at most once a second, and before every checkpoint),
+every frame up to the last rewrite, which includes every frame before the last
+checkpoint. Why:
 
 1. Every file is written under a temporary name (``*.tmp``), closed, fsynced, then
    renamed over its final name with ``os.replace``, which is atomic on POSIX, and the

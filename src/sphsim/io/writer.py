@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import time as _time
 from pathlib import Path
 
 import numpy as np
@@ -27,35 +28,63 @@ from .xdmf import _xdmf_document, _xdmf_grid
 class _Series:
     """The frames of one result: its :class:`_Index` and XDMF grids, as on disk.
 
-    Every change is flushed at once, the index before the XDMF file (which may then lag the
-    index by a frame, never lead it); a change that fails to reach the disk is undone in
-    memory too.
+    A frame is listed by a flush, the index before the XDMF file (which may then lag the
+    index by a frame, never lead it); a flush that fails to reach the disk is undone in
+    memory too. With ``list_every`` > 0 the flush after a frame waits until that many
+    seconds of wall time have passed since the last one: the frames in between (their
+    files in place, :attr:`pending`) are listed together by the next flush.
     """
 
-    def __init__(self, out_dir: Path, index: _Index, *, durable: bool):
+    def __init__(self, out_dir: Path, index: _Index, *, durable: bool,
+                 list_every: float = 0.0):
         self.out_dir = out_dir
         self.index = index
         self.durable = bool(durable)
+        self.list_every = float(list_every)
         self.grids = [_xdmf_grid(i, t, n, index.dim)
                       for i, (t, n) in enumerate(zip(index.times, index.ns))]
+        self.listed = len(index.times)   # the frames the index on disk lists
+        self._flushed_at = -math.inf
 
     def __len__(self) -> int:
         return len(self.index.times)
 
+    @property
+    def pending(self) -> int:
+        """Frames whose files are in place but which the index on disk does not list yet."""
+        return max(len(self) - self.listed, 0)
+
+    @property
+    def batching(self) -> bool:
+        return self.list_every > 0.0
+
     def append(self, time: float, step: int, n: int) -> int:
-        """List the frame whose file is in place as frame ``len(self)``; returns its index."""
+        """List the frame whose file is in place as frame ``len(self)`` (now, or with the
+        next flush when batching); returns its index."""
         ix = self.index
         i = len(ix.times)
         ix.times.append(time)
         ix.steps.append(step)
         ix.ns.append(n)
         self.grids.append(_xdmf_grid(i, time, n, ix.dim))
-        try:
+        if not self.batching or _time.perf_counter() - self._flushed_at >= self.list_every:
             self.flush()
-        except BaseException:  # keep memory equal to what is on disk
-            self._drop_from(i)
-            raise
         return i
+
+    def flush(self) -> None:
+        """Write the index and the XDMF file as in memory (listing every pending frame)."""
+        if self.durable and self.pending:   # batched frame files: their renames first
+            _fsync_dir(self.out_dir / FRAMES_DIR)
+        try:
+            # one fsync of the directory, after both renames, makes both durable
+            self.index.write(self.out_dir, durable=self.durable, sync_dir=False)
+            _atomic_text(self.out_dir / XDMF_FILE,
+                         _xdmf_document(self.grids, self.index.case), durable=self.durable)
+        except BaseException:  # keep memory equal to what is on disk
+            self._drop_from(self.listed)
+            raise
+        self.listed = len(self)
+        self._flushed_at = _time.perf_counter()
 
     def truncate(self, keep: int) -> None:
         """Keep the first ``keep`` frames; delete the files of the others."""
@@ -66,12 +95,6 @@ class _Series:
     def _drop_from(self, i: int) -> None:
         ix = self.index
         del ix.times[i:], ix.steps[i:], ix.ns[i:], self.grids[i:]
-
-    def flush(self) -> None:
-        # one fsync of the directory, after both renames, makes both durable
-        self.index.write(self.out_dir, durable=self.durable, sync_dir=False)
-        _atomic_text(self.out_dir / XDMF_FILE, _xdmf_document(self.grids, self.index.case),
-                     durable=self.durable)
 
     def remove_unlisted_frames(self) -> None:
         """Delete frame files the index does not list and leftover temporary files."""
@@ -96,7 +119,7 @@ def _clear_output(out: Path, existing: list[Path]) -> None:
 
 
 def _write_frame_file(path: Path, state: ParticleState, time: float, step: int, *,
-                      durable: bool) -> None:
+                      durable: bool, sync_dir: bool = True) -> None:
     """One frame file, its rows in the particles' original order (``state.extra['id']``)."""
     ids = state.extra.get("id")
 
@@ -110,7 +133,7 @@ def _write_frame_file(path: Path, state: ParticleState, time: float, step: int, 
                 data = out
             f.create_dataset(name, data=data)
 
-    _atomic_h5(path, build, durable=durable)
+    _atomic_h5(path, build, durable=durable, sync_dir=sync_dir)
 
 
 def write_frame_piece(out_dir, i: int, rank: int, fields: dict, ids: np.ndarray, *,
@@ -158,6 +181,12 @@ def _write_joined_frame(path: Path, pieces: list, dim: int, time: float, step: i
     return n
 
 
+def _check_list_every(list_every) -> None:
+    if not (isinstance(list_every, (int, float)) and math.isfinite(list_every)
+            and list_every >= 0.0):
+        raise OutputError(f"list_every must be a number of seconds ≥ 0, got {list_every!r}")
+
+
 class ResultWriter:
     """Writes a result series to ``out_dir`` (layout and crash safety: :mod:`sphsim.io`).
 
@@ -182,6 +211,14 @@ class ResultWriter:
         fsync every file and directory (default). Each frame then costs a few fsyncs,
         a few ms on a disk. ``False`` keeps the atomic renames, so the result still
         survives the death of the process, but not a power cut or a kernel crash.
+    list_every : float
+        Seconds of wall time between rewrites of the index (0, the default: after every
+        frame). With ``list_every`` > 0 a frame is listed by the first
+        :meth:`write_frame` that many seconds after the last rewrite, or by :meth:`sync`,
+        :meth:`close` or any other change of the index: a run writing many small frames
+        then spends its time on frames, not on rewriting an index of them all (each
+        rewrite is O(frames)). A kill loses the listing of the frames since the last
+        rewrite, not their files' integrity; :meth:`resume` deletes such files.
 
     Notes
     -----
@@ -190,8 +227,9 @@ class ResultWriter:
     """
 
     def __init__(self, out_dir, *, case: str, dim: int, dx: float, h: float, config: dict,
-                 overwrite: bool = False, durable: bool = True):
+                 overwrite: bool = False, durable: bool = True, list_every: float = 0.0):
         out = Path(out_dir)
+        _check_list_every(list_every)
         if dim not in (2, 3):
             raise OutputError(f"dim must be 2 or 3, got {dim!r}")
         config_json = _to_json(config, "config")
@@ -213,19 +251,20 @@ class ResultWriter:
             self._setup(out, _Index(case=str(case), dim=int(dim), dx=float(dx),
                                     h=float(h), config_json=config_json,
                                     version=__version__, times=[], steps=[], ns=[],
-                                    complete=False), durable)
+                                    complete=False), durable, list_every)
             self._series.flush()
         except BaseException:
             self._lock.release()
             raise
 
-    def _setup(self, out: Path, index: _Index, durable: bool) -> None:
+    def _setup(self, out: Path, index: _Index, durable: bool, list_every: float) -> None:
         self.out_dir = out
-        self._series = _Series(out, index, durable=durable)
+        self._series = _Series(out, index, durable=durable, list_every=list_every)
         self._closed = False
 
     @classmethod
-    def resume(cls, out_dir, *, durable: bool = True) -> "ResultWriter":
+    def resume(cls, out_dir, *, durable: bool = True,
+               list_every: float = 0.0) -> "ResultWriter":
         """Reopen an existing result to append frames (numbering goes on from n_frames).
 
         The result becomes incomplete again until :meth:`close`. Frame files the index
@@ -233,6 +272,7 @@ class ResultWriter:
         rebuilt.
         """
         out = Path(out_dir)
+        _check_list_every(list_every)
         if not (out / RESULT_FILE).is_file():
             raise OutputError(f"no result to resume in {out} (missing {RESULT_FILE})")
         self = cls.__new__(cls)
@@ -244,7 +284,7 @@ class ResultWriter:
                 _read_frame_file(out / FRAMES_DIR / f"{_frame_name(i)}.h5", dim=index.dim,
                                  time=t, step=s, n=n, data=False)
             index.complete = False
-            self._setup(out, index, durable)
+            self._setup(out, index, durable, list_every)
             self._series.flush()
             self._series.remove_unlisted_frames()
         except BaseException:
@@ -289,15 +329,17 @@ class ResultWriter:
     def write_frame(self, state: ParticleState) -> int:
         """Write one frame (``state.time``, ``state.step``); returns its index.
 
-        When this returns, the frame is listed in ``result.h5`` and, unless
-        ``durable=False``, on disk.
+        When this returns, the frame's file is in place and, unless ``durable=False``, on
+        disk, and the frame is listed in ``result.h5`` (with ``list_every`` > 0: once
+        the index is next rewritten, at the latest by :meth:`sync` or :meth:`close`).
         """
         self._check_writable()
         if state.dim != self.dim:
             raise OutputError(f"frame has dim {state.dim}, result has dim {self.dim}")
         time, step = self._next_frame(state.time, state.step)
         path = self.out_dir / FRAMES_DIR / f"{_frame_name(len(self._series))}.h5"
-        _write_frame_file(path, state, time, step, durable=self._series.durable)
+        _write_frame_file(path, state, time, step, durable=self._series.durable,
+                          sync_dir=not self._series.batching)
         return self._series.append(time, step, state.n)
 
     def join_frame(self, time: float, step: int, pieces: list) -> int:
@@ -315,6 +357,13 @@ class ResultWriter:
         n = _write_joined_frame(frames / f"{_frame_name(i)}.h5", list(pieces), self.dim,
                                 time, step, durable=self._series.durable)
         return self._series.append(time, step, n)
+
+    def sync(self) -> None:
+        """List every frame written so far in ``result.h5`` now (with ``list_every`` > 0,
+        before a checkpoint: a resume from it must find every frame before it)."""
+        self._check_writable()
+        if self._series.pending:
+            self._series.flush()
 
     @property
     def durable(self) -> bool:
@@ -351,6 +400,8 @@ class ResultWriter:
                 self._record_run(run)
             if complete and not self._series.index.complete:
                 self.mark_complete()
+            if self._series.pending:
+                self._series.flush()
         finally:
             self._closed = True
             self._lock.release()

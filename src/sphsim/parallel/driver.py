@@ -264,7 +264,8 @@ def run_case(case: str, out_dir, *, comm=None, **options):
                           f"{_runner.MAX_STEPS:.0e}: check the parameters, or give --steps")
     writer = _collective(comm, lambda: ResultWriter(
         Path(out_dir), case=mod.name, dim=setup.state.dim, dx=setup.model.dx,
-        h=setup.model.h, config=_runner._recorded(cfg, setup), overwrite=o["overwrite"]))
+        h=setup.model.h, config=_runner._recorded(cfg, setup), overwrite=o["overwrite"],
+        list_every=_runner.LIST_EVERY_S))
     meta = _runner._checkpoint_meta(mod, cfg, setup.dt, setup.t_end, steps)
     d = {k: o[k] for k in _DRIVE_OPTIONS}
     return _guarded(comm, lambda: _drive(comm, cfg, setup, writer, meta, Path(out_dir),
@@ -303,7 +304,7 @@ def resume_case(out_dir, *, comm=None, steps: int | None = None, t_end: float | 
         steps = meta.get("steps")
 
     def reopen():
-        w = ResultWriter.resume(out)
+        w = ResultWriter.resume(out, list_every=_runner.LIST_EVERY_S)
         w.truncate_after_step(state.step)
         return w
 
@@ -391,7 +392,10 @@ def _drive(comm, cfg, setup, writer, meta, out, steps, o: dict, *, header: bool)
         if snap is None:
             s.integrator.sync(s.state)
         g = dom.gather(snap)
-        _collective(comm, lambda: write_checkpoint(out, g, meta=meta))
+        def on_root():
+            writer.sync()   # every frame before the checkpoint listed: a resume finds them
+            write_checkpoint(out, g, meta=meta)
+        _collective(comm, on_root)
 
     sim.add_writer(write_frame, setup.output_schedule())
     sim._last_written_step = writer.last_step if root else None
