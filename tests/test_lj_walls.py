@@ -14,7 +14,7 @@ from sphsim.io import open_result
 from sphsim.model import WCSPH
 from sphsim.runner import resume_case, run_case
 from sphsim.state import Kind, ParticleState
-from sphsim.walls import wall_state_sweep
+from sphsim.walls import wall_fluid_gather, wall_state_sweep
 from sphsim.threads import equal_work_ranges
 from sphsim.walls import box_walls, fluid_rows_of_walls, layers_for
 
@@ -109,12 +109,26 @@ def test_wall_rows_are_the_fluid_entries_of_the_list_and_give_the_same_wall_stat
         p, rho, uv = state.p.copy(), state.rho.copy(), np.zeros_like(state.u)
         tasks = equal_work_ranges(lst.offsets, nf, state.n, 5)   # (any ranges: the same bits)
         wall_state_sweep(state.x, state.u, rho, p, nf, lst.offsets, lst.indices, tasks,
-                         model.box,
-                         model.kernel.breaks, model.kernel.coefs, model.h, np.array([0, -1.0]),
+                         model.box, model.kernel, model.h, np.array([0, -1.0]),
                          e.rho0, e.c0, e.xi, e.C, uv, p, rho)
         out.append((p, rho, uv))
     for a, b in zip(*out):
         np.testing.assert_array_equal(a, b)
+    # the compiled variant's sums are wall_fluid_gather's (the kernel table as arrays, the
+    # skin pairs skipped by a branch), bit for bit
+    k, hinv = model.kernel, 1.0 / model.h
+    rmax2 = (k.breaks[-1] * model.h) ** 2
+    wet = 0
+    for w in range(nf, state.n):
+        sw, sa, su0, su1, _ = wall_fluid_gather(
+            w, state.x, state.u, state.p, state.rho, np.array([0, -1.0]), nf, nl.offsets,
+            nl.indices, model.box, k.breaks, k.coefs, hinv, rmax2)
+        if sw > 0.0:
+            wet += 1
+            assert out[0][0][w] == sa / sw
+            assert out[0][2][w, 0] == 2.0 * state.u[w, 0] - su0 / sw
+            assert out[0][2][w, 1] == 2.0 * state.u[w, 1] - su1 / sw
+    assert wet > 0
     # into the arrays of the list it replaces: the same rows
     before = (rows.offsets.copy(), rows.indices.copy())
     again = fluid_rows_of_walls(nl, nf, reuse=rows)

@@ -30,7 +30,7 @@ from numba import njit
 from numpy.polynomial import Polynomial as P
 
 __all__ = ["Kernel", "get", "names", "register", "eval_f", "eval_df", "eval_fr",
-           "eval_fr_select", "DEFAULT"]
+           "eval_fr_select", "eval_f_select", "DEFAULT"]
 
 DEFAULT = "wendland_c2"
 
@@ -112,6 +112,22 @@ def eval_fr_select(q, breaks, frcoefs):
     v = 0.0
     for i in range(frcoefs.shape[0]):
         w = _fr_piece(q, frcoefs, i)
+        if q >= breaks[i] and q < breaks[i + 1]:
+            v = w
+    return v
+
+
+@njit(cache=True, inline="always")
+def eval_f_select(q, breaks, coefs):
+    """f(q) as :func:`eval_f`, bit for bit (the same Horner sums), evaluated without a
+    branch: every piece's polynomial is computed and the one whose interval holds q is
+    selected (0 beyond the support). For a table that is a compile-time constant."""
+    ncoef = coefs.shape[1]
+    v = 0.0
+    for i in range(coefs.shape[0]):
+        w = coefs[i, ncoef - 1]
+        for j in range(ncoef - 2, -1, -1):
+            w = w * q + coefs[i, j]
         if q >= breaks[i] and q < breaks[i + 1]:
             v = w
     return v

@@ -73,7 +73,7 @@ import numpy as np
 from numba import njit, prange
 
 from .eos import tait_density, tait_pressure
-from .kernels import eval_f
+from .kernels import eval_f, eval_f_select
 from .neighbors import NeighborList, min_image, reuse_indices
 from .state import Kind, ParticleState
 from .threads import equal_work_ranges
@@ -129,40 +129,106 @@ def wall_fluid_gather(w, x, u, a, b, g, n_fluid, offsets, indices, L, breaks, co
     return sw, sa, su0, su1, su2
 
 
-# A Numba kernel of 20 arguments: arrays and scalars only (the particles, the list, the
-# kernel table, g and the Tait law), as its one caller, sphsim.walls.AdamiWalls, holds them.
-@njit(cache=True, parallel=True)
-def wall_state_sweep(x, u, rho, p, n_fluid, offsets, indices, tasks, L, breaks, coefs, h, g,
+def wall_state_sweep(x, u, rho, p, n_fluid, offsets, indices, tasks, L, kernel, h, g,
                      rho0, c0, xi, C, u_visc, p_out, rho_out):
     """Adami, Hu & Adams (2012) wall state, for every wall particle w ≥ n_fluid:
 
         p_w = [Σ_f p_f w_wf + g·Σ_f ρ_f x_wf w_wf] / Σ_f w_wf       (their eq. 27, fixed wall)
         ρ_w = Tait⁻¹(p_w),   ũ_w = Σ_f u_f w_wf / Σ_f w_wf,   u_visc_w = 2 u_w − ũ_w
 
-    over fluid neighbours f. g is the body acceleration (d,). A wall particle with no fluid
-    neighbour keeps p(ρ0), ρ0 and its own velocity (it has no effect on the fluid anyway).
-    A prange over the row ranges ``tasks`` (bounds covering n_fluid … N − 1; equal in work,
-    :func:`sphsim.threads.equal_work_ranges`).
-    """
-    hinv = 1.0 / h
-    rmax2 = (breaks[breaks.shape[0] - 1] * h) ** 2
-    p_rest = tait_pressure(rho0, rho0, rho0 * c0 * c0, xi, C)   # (the dry walls', once)
-    for t in prange(tasks.shape[0] - 1):
-        for w in range(tasks[t], tasks[t + 1]):
-            sw, sp, su0, su1, su2 = wall_fluid_gather(w, x, u, p, rho, g, n_fluid, offsets,
-                                                      indices, L, breaks, coefs, hinv, rmax2)
-            if sw > 0.0:
-                p_out[w] = sp / sw
-                rho_out[w] = tait_density(p_out[w], rho0, rho0 * c0 * c0, xi, C)
-                u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
-                u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
-                if x.shape[1] == 3:
-                    u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
-            else:
-                p_out[w] = p_rest
-                rho_out[w] = rho0
-                for c in range(x.shape[1]):
-                    u_visc[w, c] = u[w, c]
+    over fluid neighbours f (the sums of :func:`wall_fluid_gather`, bit for bit). g is the
+    body acceleration (d,). A wall particle with no fluid neighbour keeps p(ρ0), ρ0 and its
+    own velocity (it has no effect on the fluid anyway). A prange over the row ranges
+    ``tasks`` (bounds covering n_fluid … N − 1; equal in work,
+    :func:`sphsim.threads.equal_work_ranges`), compiled per dimension, periodic axes and
+    ``kernel`` (its table a constant: :func:`_wall_state_variant`)."""
+    periodic = tuple(bool(v > 0.0) for v in L[:x.shape[1]])
+    _wall_state_variant(x.shape[1], periodic, kernel)(
+        x, u, rho, p, n_fluid, offsets, indices, tasks, L, h, g, rho0, c0, xi, C, u_visc,
+        p_out, rho_out)
+
+
+_WALL_VARIANTS: dict = {}
+
+
+def _wall_state_variant(dim: int, periodic: tuple, kernel):
+    key = (dim, periodic, kernel.breaks.tobytes(), kernel.coefs.tobytes())
+    f = _WALL_VARIANTS.get(key)
+    if f is None:
+        f = _WALL_VARIANTS[key] = _make_wall_state_sweep(
+            dim, periodic, np.array(kernel.breaks), np.array(kernel.coefs))
+    return f
+
+
+def _make_wall_state_sweep(dim, periodic, BREAKS, COEFS):
+    # The kernel table and the axes are compile-time constants, as in the fluid sweeps
+    # (sphsim.forces): the piece is selected without a branch, open axes take no
+    # minimum image, and the skin pairs (beyond the support) add exact zeros instead of a
+    # data-dependent branch. The sums and their order are those of wall_fluid_gather
+    # (no fastmath), so the state is the same bit for bit; 3D dam break at nx = 16, one
+    # thread: 21.8 → 7 ns a wall-row entry (docs/performance.md).
+    # (closure cells: flags and arrays only, which Numba's cache keys the variants by)
+    THREE = dim == 3
+    P0 = bool(periodic[0])
+    P1 = bool(periodic[1])
+    P2 = bool(periodic[2]) if THREE else False
+
+    # 18 arguments: arrays and scalars only, as AdamiWalls holds them
+    @njit(cache=True, parallel=True)
+    def sweep(x, u, rho, p, n_fluid, offsets, indices, tasks, L, h, g, rho0, c0, xi, C,
+              u_visc, p_out, rho_out):
+        hinv = 1.0 / h
+        B = rho0 * c0 * c0
+        p_rest = tait_pressure(rho0, rho0, B, xi, C)   # (the dry walls', once)
+        g0 = g[0]
+        g1 = g[1]
+        g2 = g[2] if THREE else 0.0
+        for t in prange(tasks.shape[0] - 1):
+            for w in range(tasks[t], tasks[t + 1]):
+                sw = 0.0
+                sa = 0.0
+                su0 = 0.0
+                su1 = 0.0
+                su2 = 0.0
+                xw0 = x[w, 0]
+                xw1 = x[w, 1]
+                xw2 = x[w, 2] if THREE else 0.0
+                for j in range(offsets[w], offsets[w + 1]):
+                    f = indices[j]
+                    if f >= n_fluid:
+                        continue
+                    d0 = xw0 - x[f, 0]
+                    d1 = xw1 - x[f, 1]
+                    d2 = xw2 - x[f, 2] if THREE else 0.0
+                    if P0:
+                        d0 = min_image(d0, L[0])
+                    if P1:
+                        d1 = min_image(d1, L[1])
+                    if P2:
+                        d2 = min_image(d2, L[2])
+                    r2 = d0 * d0 + d1 * d1 + d2 * d2
+                    gx = g0 * d0 + g1 * d1 + g2 * d2
+                    wk = eval_f_select(np.sqrt(r2) * hinv, BREAKS, COEFS)
+                    sw += wk
+                    sa += (p[f] + rho[f] * gx) * wk
+                    su0 += u[f, 0] * wk
+                    su1 += u[f, 1] * wk
+                    if THREE:
+                        su2 += u[f, 2] * wk
+                if sw > 0.0:
+                    p_out[w] = sa / sw
+                    rho_out[w] = tait_density(p_out[w], rho0, B, xi, C)
+                    u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
+                    u_visc[w, 1] = 2.0 * u[w, 1] - su1 / sw
+                    if THREE:
+                        u_visc[w, 2] = 2.0 * u[w, 2] - su2 / sw
+                else:
+                    p_out[w] = p_rest
+                    rho_out[w] = rho0
+                    for c in range(x.shape[1]):
+                        u_visc[w, c] = u[w, c]
+
+    return sweep
 
 
 def layers_for(support_radius: float, dxw: float) -> int:
@@ -378,9 +444,9 @@ class AdamiWalls(WallModel):
         nl = model.wall_rows(state)
         e = model.eos
         wall_state_sweep(state.x, state.u, state.rho, state.p, state.n_fluid, nl.offsets,
-                         nl.indices, nl.tasks, model.box, model.kernel.breaks, model.kernel.coefs,
-                         model.h, model.body_acceleration, e.rho0, e.c0, e.xi, e.C, u_visc,
-                         state.p, state.rho)
+                         nl.indices, nl.tasks, model.box, model.kernel, model.h,
+                         model.body_acceleration, e.rho0, e.c0, e.xi, e.C, u_visc, state.p,
+                         state.rho)
 
 
 class AdamiMirrorWalls(AdamiWalls):
