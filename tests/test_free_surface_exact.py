@@ -44,14 +44,17 @@ def test_elliptical_drop_nx20_semi_axes_and_area(tmp_path):
     area = h["a"][-1] * h["b"][-1] - 1
     # the major axis within 1 % at this size
     assert abs(major) <= 0.01
-    # area: at nx = 20, h = 3 dx = 0.15 R, the free surface's truncated kernel weakens the
-    # pressure's outward push in a layer ~h deep, and the area shrinks (−1.1 %; −0.15 % at
-    # nx = 40); 1.5 % sits between that and the errors of a broken scheme (h = 1.5 dx,
-    # whose stretched lattice the kernel no longer resolves: +5 %)
-    assert abs(area) <= 0.015
-    # the minor axis is the harder one (PySPH's example: 2.8 % at nx = 20); within the
-    # same bar as the area, from the same surface layer
-    assert abs(minor) <= 0.015
+    # area and minor axis: the targets at nx = 40, 0.1 % and 1 %, met already at nx = 20
+    # (−0.03 % and −0.09 %) with the renormalised continuity; with the seed's D~, whose
+    # truncated sums at the surface see a density change the strain does not make, the
+    # area shrinks by 1.07 % here (the last assertion)
+    assert abs(area) <= 0.001
+    assert abs(minor) <= 0.01
+    out = tmp_path / "k_family"
+    run_case("elliptical_drop", out, overrides={"nx": 20, "continuity": "k_family"},
+             progress=False)
+    h = elliptical_drop.history(out)
+    assert h["a"][-1] * h["b"][-1] - 1 < -0.005
 
 
 def test_standing_wave_third_order_period_limits():

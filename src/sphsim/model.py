@@ -28,7 +28,7 @@ from .forces import (MirrorGeometry, PairParams, SweepParticles, gather_pairs, p
                      sweep, viscous_lattice_factor)
 from .neighbors import NeighborList, find_neighbors, min_image, periodic_lengths
 from .paironce import BLOCK, PairOnceList, pair_once_list
-from .renormalised import fluid_gradient
+from .renormalised import fluid_gradient, renormalised_density_rate
 from .state import ParticleState
 from .threads import equal_work_ranges, streaming_parallel
 from .walls import WallModel, fluid_rows_of_walls, get_model
@@ -37,6 +37,7 @@ __all__ = ["WCSPH", "SWEEPS", "DENSITY_DIFFUSION"]
 
 SWEEPS = ("pair_once", "gather")   # the pair traversals of WCSPH.sweep
 DENSITY_DIFFUSION = ("none", "molteni", "fourtakas", "antuono")   # WCSPH.density_diffusion
+CONTINUITY = ("k_family", "renormalised")                         # WCSPH.continuity
 
 
 def _make_max_displacement2(par, dim):
@@ -127,6 +128,13 @@ class WCSPH:
         2010; :mod:`sphsim.renormalised`), so no quadratic density field is diffused, one
         gradient pass more a density rate. Over fluid neighbours only.
     delta : the δ of δ-SPH (0.1, the value of Molteni & Colagrossi and of most codes).
+    continuity : the density rate: ``"k_family"`` — D~^k of §4–5, the seed's, the adjoint
+        of the pressure force; ``"renormalised"`` — −ρ⟨∇·u⟩ with the renormalised
+        divergence (:func:`~sphsim.renormalised.renormalised_density_rate`), exact for a
+        linear velocity at a free surface's truncated support, for a free fluid without
+        walls (next to walls it is not stable: the standing wave at nx = 20 leaves its
+        tank at t = 0.3 s), k = 1, δ-SPH ``none``, ``molteni`` or ``fourtakas``; one
+        moment matrix a particle more per density rate.
     skin : Verlet skin as a fraction of the support radius.
     sweep : how the sweeps traverse the pairs, the same terms either way (equal at
         round-off): ``"pair_once"`` — each fluid–fluid pair evaluated once and added to both
@@ -154,6 +162,7 @@ class WCSPH:
     transport_stress: bool = False
     density_diffusion: str = "none"
     delta: float = 0.1
+    continuity: str = "k_family"
     skin: float = 0.1
     sweep: str = "auto"
     neighbors: NeighborList | None = field(default=None, init=False, repr=False)
@@ -184,6 +193,13 @@ class WCSPH:
                              f"{', '.join(SWEEPS)}")
         if not self.delta >= 0.0:
             raise ValueError(f"delta must be >= 0, got {self.delta}")
+        if self.continuity not in CONTINUITY:
+            raise ValueError(f"unknown continuity {self.continuity!r}; known: "
+                             f"{', '.join(CONTINUITY)}")
+        if self.continuity == "renormalised" and (self.k != 1.0
+                                                  or self.density_diffusion == "antuono"):
+            raise ConfigError("continuity 'renormalised' is the k = 1 density rate, with "
+                              "δ-SPH none, molteni or fourtakas (not antuono)")
         on = self.density_diffusion != "none"
         self._delta_dc = 2.0 * self.delta * self.h * self.eos.c0 if on else 0.0
         self._delta_g = (self.eos.rho0 / self.eos.c0 ** 2 * self.body_acceleration
@@ -403,8 +419,28 @@ class WCSPH:
         out = np.empty(nf) if out is None else out
         self.update_neighbors(state)
         u = None if u_adv is None else self._with_walls(state, u_adv, state.u)
+        if self.continuity == "renormalised":
+            self._renormalised_rate(state, out, state.u if u is None else u)
+            if grad_c is not None:
+                self._sweep(state, grad_c=grad_c)
+            return out
         self._sweep(state, drho=out, grad_c=grad_c, u=u)
         return out
+
+    def _renormalised_rate(self, state, out, u) -> None:
+        if state.n > state.n_fluid:
+            raise ConfigError("continuity 'renormalised' is for a free fluid: this state "
+                              "has wall particles")
+        nl, nf = self.neighbors, state.n_fluid
+        key = (id(nl), self.n_builds, nf)
+        if self._rho_grad_of != key:   # (the row ranges the gradient pass uses too)
+            self._rho_grad_tasks = equal_work_ranges(nl.offsets, 0, nf)
+            self._rho_grad_of = key
+        self._buffers(state)
+        np.divide(state.m, state.rho, out=self._V)
+        renormalised_density_rate(state.x, u, state.rho, self._V, nf, nl.offsets, nl.indices,
+                                  self._rho_grad_tasks, self.box, self.kernel, self.h,
+                                  self._delta_dc, self._delta_g, out)
 
     def shepard_filter_density(self, state: ParticleState) -> None:
         """Re-initialise fluid densities by the Shepard filter ρ_a = J^γ{ρ}_a =
@@ -431,5 +467,6 @@ class WCSPH:
             "lj_D": self.lj_D, "lj_r0": self.lj_r0, "viscosity_scale": self.visc_scale,
             "viscous": self.viscous, "transport_stress": self.transport_stress,
             "density_diffusion": self.density_diffusion, "delta": self.delta,
+            "continuity": self.continuity,
             "skin": self.skin,
         }

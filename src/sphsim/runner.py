@@ -159,6 +159,9 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
     setup = mod.build(cfg)
     _check_setup(setup, mod.name)
     ctl.resolve(setup)
+    if ctl.device == "cuda" and _renormalised(setup):
+        raise ConfigError("continuity 'renormalised' runs on the CPU (--device cpu), not on a "
+                          "CUDA device")
     planned = setup.t_end / setup.dt if steps is None else steps
     if planned > MAX_STEPS:
         raise ConfigError(f"this run would take {planned:.3g} steps (dt = {setup.dt:.3g} s, set "
@@ -190,10 +193,17 @@ def _end_time(t_end) -> float:
     return t
 
 
+def _renormalised(setup) -> bool:
+    return getattr(setup.model, "continuity", "k_family") == "renormalised"
+
+
 def _check_setup(setup, case: str) -> None:
     """What a case's set-up must hold for its model to run (ConfigError otherwise)."""
     if not (setup.output_interval is not None and setup.output_interval > 0):
         raise ConfigError(f"case '{case}' sets no positive output interval")
+    if _renormalised(setup) and setup.state.n > setup.state.n_fluid:
+        raise ConfigError(f"continuity 'renormalised' is for a free fluid; case '{case}' has "
+                          f"wall particles: use continuity=k_family")
     wall = setup.model.wall
     if wall.mirror and "wall_normal" not in setup.state.extra:
         raise ConfigError(f"wall model '{wall.name}' needs each wall particle's normal and "
@@ -238,6 +248,9 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     setup.state = state
     setup.dt = dt
     ctl.resolve(setup)
+    if ctl.device == "cuda" and _renormalised(setup):
+        raise ConfigError("continuity 'renormalised' runs on the CPU (--device cpu), not on a "
+                          "CUDA device")
     if steps is None and t_end is None:
         steps = meta.get("steps")   # the run's own end; an explicit --t-end replaces both
     by_steps = steps is not None and state.step >= steps

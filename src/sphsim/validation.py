@@ -185,8 +185,8 @@ PEERS = [
      "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 100`"),
     ("cavity_re100", "the same example, nx = 50, t = 10, one thread, run alternately with "
      "sphsim's cavity by the time-to-solution benchmark on an AMD EPYC host (sphsim: "
-     "0.0016 / 0.0017 in 29.4 s) [sphsim's primary score]", "[0.0063 / 0.0056]",
-     "257.5 s, 1 thread, the dense output included",
+     "0.0016 / 0.0017 in 26.5 s) [sphsim's primary score]", "[0.0063 / 0.0056]",
+     "234 s, 1 thread, the dense output included",
      "`python benchmarks/vs_pysph_time_to_solution.py --threads 1`"),
     ("cavity_re100_nx100", "the same, nx = 100, one thread, after sphsim's cavity at nx = 100 "
      "on the same AMD EPYC host, each beside one other one-thread job (sphsim: 0.0008 / "

@@ -23,9 +23,13 @@ Defaults, each for a reason measured in docs/free-surface-validation.md: c0 = 28
 (Mach 0.05 at the tip's peak speed; the area then changes by the mean density's change by
 0.024 %); h = 3 dx (the strain stretches the lattice to 1.94 dx along y, and the kernel
 sums must resolve the stretched spacing); δ-SPH ``molteni`` (without it the particle
-pressures are noise); no viscosity (the exact velocity is linear, so a viscous force
-would act only where the kernel is truncated); no shifting (at a free surface it moves
-particles out of the fluid).
+pressures are noise); the renormalised continuity equation, dρ/dt = −ρ⟨∇·u⟩
+(:func:`~sphsim.renormalised.renormalised_density_rate`: the seed's D~ sees a density change
+where the strain meets the truncated support of the surface, which the flow then corrects
+by deforming the surface layer — with D~ the area comes out 1.07 % short at nx = 20, with
+the renormalised rate 0.03 %); no viscosity (the exact velocity is linear, so a viscous force would act only
+where the kernel is truncated); no shifting (at a free surface it moves particles out of
+the fluid).
 """
 from __future__ import annotations
 
@@ -37,7 +41,7 @@ import numpy as np
 
 from ..config import Param
 from ..eos import Tait
-from ..model import DENSITY_DIFFUSION, WCSPH
+from ..model import CONTINUITY, DENSITY_DIFFUSION, WCSPH
 from ..state import Kind, ParticleState
 from . import Setup, auto, check_kernel_range, choose_time_step, common_params, run_options
 
@@ -57,6 +61,9 @@ PARAMS = common_params(nx=40, t_end=T_END, h_over_dx=3.0, output_interval=T_END 
           "without gravity)",
           choices=DENSITY_DIFFUSION),
     Param("delta", 0.1, "float", "", "δ of the density diffusion", lo=0, hi=1),
+    Param("continuity", "renormalised", "str", "",
+          "density rate: renormalised (−ρ⟨∇·u⟩, exact for a linear velocity at the free "
+          "surface) or k_family (the seed's D~^k)", choices=CONTINUITY),
     Param("shifting", 0.0, "float", "", "particle-shifting coefficient A (0 = off)", lo=0,
           hi=10),
 ]
@@ -151,7 +158,8 @@ def build(cfg: dict) -> Setup:
     nu = cfg["alpha"] * h * eos.c0 / 8.0   # Monaghan's α as a viscosity: α h c / (2(d+2))
     model = WCSPH(dim=2, h=h, dx=dx, eos=eos, nu=nu, k=cfg["k"], kernel=cfg["kernel"],
                   wall="lj", viscosity_correction="isotropic" if cfg["viscosity_correction"]
-                  else None, density_diffusion=cfg["density_diffusion"], delta=cfg["delta"])
+                  else None, density_diffusion=cfg["density_diffusion"], delta=cfg["delta"],
+                  continuity=cfg["continuity"])
     um = u_max(A0, cfg["t_end"])
     dt, limit, lims = choose_time_step(cfg, h=h, c0=eos.c0, u_max=um, nu=nu,
                                        a_max=2.0 * A0 * um, visc_scale=model.visc_scale)
