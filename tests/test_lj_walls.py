@@ -114,15 +114,14 @@ def test_wall_rows_are_the_fluid_entries_of_the_list_and_give_the_same_wall_stat
         out.append((p, rho, uv))
     for a, b in zip(*out):
         np.testing.assert_array_equal(a, b)
-    # the compiled variant's sums are wall_fluid_gather's (the kernel table as arrays, the
-    # skin pairs skipped by a branch), bit for bit
+    # the compiled variant's sums are wall_fluid_gather's with the kernel table passed as
+    # arrays and the axes as arguments, bit for bit
     k, hinv = model.kernel, 1.0 / model.h
-    rmax2 = (k.breaks[-1] * model.h) ** 2
     wet = 0
     for w in range(nf, state.n):
         sw, sa, su0, su1, _ = wall_fluid_gather(
             w, state.x, state.u, state.p, state.rho, np.array([0, -1.0]), nf, nl.offsets,
-            nl.indices, model.box, k.breaks, k.coefs, hinv, rmax2)
+            nl.indices, model.box, k.breaks, k.coefs, hinv, False, False, False)
         if sw > 0.0:
             wet += 1
             assert out[0][0][w] == sa / sw

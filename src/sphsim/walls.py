@@ -73,7 +73,7 @@ import numpy as np
 from numba import njit, prange
 
 from .eos import tait_density, tait_pressure
-from .kernels import eval_f, eval_f_select
+from .kernels import eval_f_select
 from .neighbors import NeighborList, min_image, reuse_indices
 from .state import Kind, ParticleState
 from .threads import equal_work_ranges
@@ -84,21 +84,24 @@ __all__ = ["box_walls", "box_wall_geometry", "layers_for", "WallModel", "LJWalls
            "wall_state_sweep"]
 
 
-# (14 arguments: one wall particle, the arrays it reads and the kernel table, flat, as the
-# two wall sweeps that call it inside their loops hold them)
-@njit(cache=True)
+# (16 arguments: one wall particle, the arrays it reads, the kernel table and which axes
+# are periodic, flat, as the two wall sweeps that call it inside their loops hold them)
+@njit(cache=True, inline="always")
 def wall_fluid_gather(w, x, u, a, b, g, n_fluid, offsets, indices, L, breaks, coefs, hinv,
-                      rmax2):
+                      p0, p1, p2):
     """The sums over the fluid neighbours f of wall particle w that both wall models use:
 
         (Σ_f w_wf,  Σ_f (a_f + b_f g·x_wf) w_wf,  Σ_f u_f w_wf  as three components)
 
     with w_wf the kernel's shape f(r/h), not yet scaled by h^−d. Adami et al.'s wall
     pressure takes a = p, b = ρ and g the body acceleration (their eq. 27); the
-    continuity walls take a = m and g = 0, for which a + b g·x is a exactly."""
+    continuity walls take a = m and g = 0, for which a + b g·x is a exactly. ``p0``,
+    ``p1``, ``p2``: whether each axis is periodic (minimum images there only). The kernel
+    is evaluated without a branch (:func:`~sphsim.kernels.eval_f_select`): a pair beyond
+    the support adds exact zeros. Inlined, so that a caller's compile-time table and axes
+    (:func:`_make_wall_state_sweep`) make it the fast gather."""
     three = x.shape[1] == 3
     g2 = g[2] if three else 0.0
-    L2 = L[2] if three else 0.0
     sw = 0.0
     sa = 0.0
     su0 = 0.0
@@ -112,14 +115,18 @@ def wall_fluid_gather(w, x, u, a, b, g, n_fluid, offsets, indices, L, breaks, co
         f = indices[j]
         if f >= n_fluid:
             continue
-        d0 = min_image(xw0 - x[f, 0], L[0])
-        d1 = min_image(xw1 - x[f, 1], L[1])
-        d2 = min_image(xw2 - x[f, 2], L2) if three else 0.0
+        d0 = xw0 - x[f, 0]
+        d1 = xw1 - x[f, 1]
+        d2 = xw2 - x[f, 2] if three else 0.0
+        if p0:
+            d0 = min_image(d0, L[0])
+        if p1:
+            d1 = min_image(d1, L[1])
+        if p2:
+            d2 = min_image(d2, L[2])
         r2 = d0 * d0 + d1 * d1 + d2 * d2
-        if r2 >= rmax2:
-            continue
         gx = g[0] * d0 + g[1] * d1 + g2 * d2
-        wk = eval_f(np.sqrt(r2) * hinv, breaks, coefs)
+        wk = eval_f_select(np.sqrt(r2) * hinv, breaks, coefs)
         sw += wk
         sa += (a[f] + b[f] * gx) * wk
         su0 += u[f, 0] * wk
@@ -161,12 +168,12 @@ def _wall_state_variant(dim: int, periodic: tuple, kernel):
 
 
 def _make_wall_state_sweep(dim, periodic, BREAKS, COEFS):
-    # The kernel table and the axes are compile-time constants, as in the fluid sweeps
-    # (sphsim.forces): the piece is selected without a branch, open axes take no
-    # minimum image, and the skin pairs (beyond the support) add exact zeros instead of a
-    # data-dependent branch. The sums and their order are those of wall_fluid_gather
-    # (no fastmath), so the state is the same bit for bit; 3D dam break at nx = 16, one
-    # thread: 21.8 → 7 ns a wall-row entry (docs/performance.md).
+    # The kernel table and the axes are compile-time constants of the inlined
+    # wall_fluid_gather, as in the fluid sweeps (sphsim.forces): the piece is selected
+    # without a branch, open axes take no minimum image, and the skin pairs (beyond the
+    # support) add exact zeros instead of a data-dependent branch; no fastmath, so the
+    # state is the same bit for bit as with the table passed as arrays. 3D dam break at
+    # nx = 16, one thread: 21.8 → 11.2 ns a wall-row entry (docs/performance.md).
     # (closure cells: flags and arrays only, which Numba's cache keys the variants by)
     THREE = dim == 3
     P0 = bool(periodic[0])
@@ -180,41 +187,11 @@ def _make_wall_state_sweep(dim, periodic, BREAKS, COEFS):
         hinv = 1.0 / h
         B = rho0 * c0 * c0
         p_rest = tait_pressure(rho0, rho0, B, xi, C)   # (the dry walls', once)
-        g0 = g[0]
-        g1 = g[1]
-        g2 = g[2] if THREE else 0.0
         for t in prange(tasks.shape[0] - 1):
             for w in range(tasks[t], tasks[t + 1]):
-                sw = 0.0
-                sa = 0.0
-                su0 = 0.0
-                su1 = 0.0
-                su2 = 0.0
-                xw0 = x[w, 0]
-                xw1 = x[w, 1]
-                xw2 = x[w, 2] if THREE else 0.0
-                for j in range(offsets[w], offsets[w + 1]):
-                    f = indices[j]
-                    if f >= n_fluid:
-                        continue
-                    d0 = xw0 - x[f, 0]
-                    d1 = xw1 - x[f, 1]
-                    d2 = xw2 - x[f, 2] if THREE else 0.0
-                    if P0:
-                        d0 = min_image(d0, L[0])
-                    if P1:
-                        d1 = min_image(d1, L[1])
-                    if P2:
-                        d2 = min_image(d2, L[2])
-                    r2 = d0 * d0 + d1 * d1 + d2 * d2
-                    gx = g0 * d0 + g1 * d1 + g2 * d2
-                    wk = eval_f_select(np.sqrt(r2) * hinv, BREAKS, COEFS)
-                    sw += wk
-                    sa += (p[f] + rho[f] * gx) * wk
-                    su0 += u[f, 0] * wk
-                    su1 += u[f, 1] * wk
-                    if THREE:
-                        su2 += u[f, 2] * wk
+                sw, sa, su0, su1, su2 = wall_fluid_gather(w, x, u, p, rho, g, n_fluid, offsets,
+                                                          indices, L, BREAKS, COEFS, hinv,
+                                                          P0, P1, P2)
                 if sw > 0.0:
                     p_out[w] = sa / sw
                     rho_out[w] = tait_density(p_out[w], rho0, B, xi, C)
@@ -373,12 +350,14 @@ def wall_fluid_sums(x, u, m, n_fluid, offsets, indices, tasks, L, breaks, coefs,
     three = d == 3
     hinv = 1.0 / h
     norm = hinv ** d
-    rmax2 = (breaks[breaks.shape[0] - 1] * h) ** 2
+    p0, p1 = L[0] > 0.0, L[1] > 0.0
+    p2 = L[2] > 0.0 if x.shape[1] == 3 else False
     g0 = np.zeros(d)   # no body force term: a + b g·x is m exactly
     for t in prange(tasks.shape[0] - 1):
         for w in range(tasks[t], tasks[t + 1]):
             sw, sm, su0, su1, su2 = wall_fluid_gather(w, x, u, m, m, g0, n_fluid, offsets,
-                                                      indices, L, breaks, coefs, hinv, rmax2)
+                                                      indices, L, breaks, coefs, hinv, p0, p1,
+                                                      p2)
             mass_sum[w - n_fluid] = sm * norm
             if sw > 0.0:
                 u_visc[w, 0] = 2.0 * u[w, 0] - su0 / sw
