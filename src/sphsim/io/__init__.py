@@ -48,8 +48,8 @@ checkpoint. Why:
 2. A frame file is in place before the index that lists it is written, and frame files
    are only deleted after an index that no longer lists them is in place. So every link
    in any ``result.h5`` points at a complete frame file.
-3. ``result.xdmf`` is rebuilt after the index. At worst it misses the newest frame, and
-   :meth:`ResultWriter.resume` rebuilds it.
+3. ``result.xdmf`` is rebuilt after the index. At worst it misses the frames the newest
+   index added, and :meth:`ResultWriter.resume` rebuilds it.
 
 No HDF5 file is open between calls, so a kill never finds one half-updated. Rewriting the
 index costs O(frames) links and numbers (about 10 µs a frame), never frame data.

@@ -29,7 +29,7 @@ class _Series:
     """The frames of one result: its :class:`_Index` and XDMF grids, as on disk.
 
     A frame is listed by a flush, the index before the XDMF file (which may then lag the
-    index by a frame, never lead it); a flush that fails to reach the disk is undone in
+    index by the frames of one flush, never lead it); a flush that fails to reach the disk is undone in
     memory too. With ``list_every`` > 0 the flush after a frame waits until that many
     seconds of wall time have passed since the last one: the frames in between (their
     files in place, :attr:`pending`) are listed together by the next flush.
