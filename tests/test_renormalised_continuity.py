@@ -86,11 +86,3 @@ def test_refusals():
         _model(2, dx, continuity="renormalised", density_diffusion="antuono")
     with pytest.raises(ValueError, match="unknown continuity"):
         _model(2, dx, continuity="summation")
-    kind = np.zeros(len(x), dtype=np.int8)
-    kind[-8:] = Kind.WALL
-    st = ParticleState(x=x, u=np.zeros_like(x), m=dx * dx, rho=1.0, p=0.0, kind=kind)
-    model = _model(2, dx, continuity="renormalised")
-    model.update_neighbors(st)
-    model.update_pressure(st)
-    with pytest.raises(ConfigError, match="free fluid"):
-        model.density_rate(st)

@@ -131,10 +131,10 @@ class WCSPH:
     continuity : the density rate: ``"k_family"`` — D~^k of §4–5, the seed's, the adjoint
         of the pressure force; ``"renormalised"`` — −ρ⟨∇·u⟩ with the renormalised
         divergence (:func:`~sphsim.renormalised.renormalised_density_rate`), exact for a
-        linear velocity at a free surface's truncated support, for a free fluid without
-        walls (next to walls it is not stable: the standing wave at nx = 20 leaves its
-        tank at t = 0.3 s), k = 1, δ-SPH ``none``, ``molteni`` or ``fourtakas``; one
-        moment matrix a particle more per density rate.
+        linear velocity at a free surface's truncated support (wall particles enter it as
+        they enter D~, with their volumes and their own velocity); k = 1, δ-SPH ``none``,
+        ``molteni`` or ``fourtakas``; one moment matrix a particle more per density
+        rate.
     skin : Verlet skin as a fraction of the support radius.
     sweep : how the sweeps traverse the pairs, the same terms either way (equal at
         round-off): ``"pair_once"`` — each fluid–fluid pair evaluated once and added to both
@@ -428,9 +428,6 @@ class WCSPH:
         return out
 
     def _renormalised_rate(self, state, out, u) -> None:
-        if state.n > state.n_fluid:
-            raise ConfigError("continuity 'renormalised' is for a free fluid: this state "
-                              "has wall particles")
         nl, nf = self.neighbors, state.n_fluid
         key = (id(nl), self.n_builds, nf)
         if self._rho_grad_of != key:   # (the row ranges the gradient pass uses too)

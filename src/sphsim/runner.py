@@ -201,9 +201,6 @@ def _check_setup(setup, case: str) -> None:
     """What a case's set-up must hold for its model to run (ConfigError otherwise)."""
     if not (setup.output_interval is not None and setup.output_interval > 0):
         raise ConfigError(f"case '{case}' sets no positive output interval")
-    if _renormalised(setup) and setup.state.n > setup.state.n_fluid:
-        raise ConfigError(f"continuity 'renormalised' is for a free fluid; case '{case}' has "
-                          f"wall particles: use continuity=k_family")
     wall = setup.model.wall
     if wall.mirror and "wall_normal" not in setup.state.extra:
         raise ConfigError(f"wall model '{wall.name}' needs each wall particle's normal and "

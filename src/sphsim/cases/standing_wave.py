@@ -63,7 +63,7 @@ import numpy as np
 
 from ..config import ConfigError, Param
 from ..eos import Tait
-from ..model import DENSITY_DIFFUSION, WCSPH
+from ..model import CONTINUITY, DENSITY_DIFFUSION, WCSPH
 from ..state import Kind, ParticleState
 from ..walls import box_walls, get_model, layers_for
 from . import (Setup, auto, check_kernel_range, choose_time_step, common_params, lattice,
@@ -97,6 +97,9 @@ PARAMS = common_params(nx=40, t_end=None, h_over_dx=1.5, output_interval=None,
           "δ-SPH density diffusion: none, molteni, fourtakas or antuono (see hydrostatic)",
           choices=DENSITY_DIFFUSION),
     Param("delta", 0.1, "float", "", "δ of the density diffusion", lo=0, hi=1),
+    Param("continuity", "k_family", "str", "",
+          "density rate: k_family (the seed's D~^k) or renormalised (−ρ⟨∇·u⟩)",
+          choices=CONTINUITY),
 ]
 VALIDATIONS = {"standing_wave": {"nx": 40}}
 TARGET = 0.005   # period within 0.5 % of the third-order theory
@@ -148,7 +151,8 @@ def build(cfg: dict) -> Setup:
                   kernel=cfg["kernel"], wall=wall, body_acceleration=(0.0, -g),
                   lj_D=cfg.get("lj_D"), lj_r0=cfg.get("lj_r0"),
                   viscosity_correction="lattice" if cfg["viscosity_correction"] else None,
-                  density_diffusion=cfg["density_diffusion"], delta=cfg["delta"])
+                  density_diffusion=cfg["density_diffusion"], delta=cfg["delta"],
+                  continuity=cfg["continuity"])
     u_wave = A * (2 * math.pi / T) / math.tanh(math.pi * d / L)  # the surface's speed
     dt, limit, lims = choose_time_step(cfg, h=h, c0=eos.c0, u_max=u_wave, nu=cfg["nu"],
                                        a_max=g, visc_scale=model.visc_scale, model=model)
