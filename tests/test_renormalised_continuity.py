@@ -50,6 +50,28 @@ def test_exact_for_a_linear_velocity_at_a_free_surface(dim):
     assert np.abs(d_k - exact).max() > 0.1 * abs(exact)
 
 
+def test_exact_with_wall_particles_in_the_support():
+    """Wall particles enter the moment matrix and the sum with their volumes and velocity:
+    with every particle, wall ones included, moving with u = G x + c, the rate is −ρ tr G
+    at every fluid particle, those beside the walls too, whatever the walls' volumes."""
+    x, dx = _block(2, 12, 0.2, seed=7)
+    wall = x[x[:, 1] < 3 * dx]                      # three rows below the fluid
+    fluid = x[x[:, 1] >= 3 * dx]
+    x = np.concatenate([fluid, wall])
+    kind = np.r_[np.full(len(fluid), Kind.FLUID), np.full(len(wall), Kind.WALL)]
+    rng = np.random.default_rng(8)
+    G = rng.normal(size=(2, 2))
+    u = x @ G.T + rng.normal(size=2)
+    m = np.where(kind == Kind.FLUID, 1.3, 0.6) * dx * dx   # walls of other volumes
+    st = ParticleState(x=x, u=u, m=m, rho=1.3, p=0.0, kind=kind.astype(np.int8))
+    model = _model(2, dx, continuity="renormalised")
+    model.update_neighbors(st)
+    model.update_pressure(st)
+    d = model.density_rate(st)
+    exact = -1.3 * np.trace(G)
+    np.testing.assert_allclose(d, exact, rtol=1e-9, atol=1e-9 * abs(exact))
+
+
 @pytest.mark.parametrize("form", ["molteni", "fourtakas"])
 def test_its_diffusion_is_the_seeds(form):
     """At rest the rate is the δ-SPH term alone: the same as the k-family rate's."""
