@@ -31,40 +31,53 @@ from sphsim.kernels import eval_fr
 from sphsim.runner import run_case
 
 
+NOWALL = bool(int(os.environ.get("NOWALL", "0")))
+
+
+@njit(cache=False)
+def pair(x, a, b, breaks, frcoefs, hinv, frnorm):
+    """x_ab and w'_ab / r_ab of the pair (a, b), 2D, open axes."""
+    d0, d1 = x[a, 0] - x[b, 0], x[a, 1] - x[b, 1]
+    return d0, d1, eval_fr(math.sqrt(d0 * d0 + d1 * d1) * hinv, breaks, frcoefs) * frnorm
+
+
+@njit(cache=False)
+def correction(x, m, rho, a, offsets, indices, nf, breaks, frcoefs, hinv, frnorm, on):
+    """(L00, L01, L11) of the Randles–Libersky matrix of a, the identity where it is
+    singular, where ``on`` is false, or (NOWALL) where a has a wall neighbour."""
+    m00 = m01 = m11 = 0.0
+    wall = False
+    for j in range(offsets[a], offsets[a + 1]):
+        b = indices[j]
+        wall = wall or b >= nf
+        d0, d1, fr = pair(x, a, b, breaks, frcoefs, hinv, frnorm)
+        v = m[b] / rho[b] * fr
+        m00 -= v * d0 * d0
+        m01 -= v * d0 * d1
+        m11 -= v * d1 * d1
+    det = m00 * m11 - m01 * m01
+    if not on or det < 1e-3 * (0.5 * (m00 + m11)) ** 2 or (NOWALL and wall):
+        return 1.0, 0.0, 1.0
+    return m11 / det, -m01 / det, m00 / det
+
+
 @njit(parallel=True, cache=False)
 def kgc_acc(x, m, rho, p, offsets, indices, nf, breaks, frcoefs, h, out, mode):
     hinv = 1.0 / h
     frnorm = hinv ** 4
     for a in prange(nf):
-        m00 = m01 = m11 = 0.0
-        xa0 = x[a, 0]; xa1 = x[a, 1]
-        for j in range(offsets[a], offsets[a + 1]):
-            b = indices[j]
-            d0 = xa0 - x[b, 0]; d1 = xa1 - x[b, 1]
-            r = math.sqrt(d0 * d0 + d1 * d1)
-            fr = eval_fr(r * hinv, breaks, frcoefs) * frnorm
-            V = m[b] / rho[b]
-            m00 -= V * fr * d0 * d0
-            m01 -= V * fr * d0 * d1
-            m11 -= V * fr * d1 * d1
-        det = m00 * m11 - m01 * m01
-        if mode == 0 or det < 1e-3 * (0.5 * (m00 + m11)) ** 2:
-            L00 = 1.0; L01 = 0.0; L11 = 1.0
-        else:
-            L00 = m11 / det; L01 = -m01 / det; L11 = m00 / det
+        L00, L01, L11 = correction(x, m, rho, a, offsets, indices, nf, breaks, frcoefs,
+                                   hinv, frnorm, mode != 0)
         pa = p[a] / (rho[a] * rho[a])
         ax = ay = 0.0
         for j in range(offsets[a], offsets[a + 1]):
             b = indices[j]
-            d0 = xa0 - x[b, 0]; d1 = xa1 - x[b, 1]
-            r = math.sqrt(d0 * d0 + d1 * d1)
-            fr = eval_fr(r * hinv, breaks, frcoefs) * frnorm
+            d0, d1, fr = pair(x, a, b, breaks, frcoefs, hinv, frnorm)
             c = -m[b] * (pa + p[b] / (rho[b] * rho[b])) * fr
             ax += c * (L00 * d0 + L01 * d1)
             ay += c * (L01 * d0 + L11 * d1)
-        out[a, 0] = ax; out[a, 1] = ay
-
-NOWALL = bool(int(os.environ.get("NOWALL", "0")))
+        out[a, 0] = ax
+        out[a, 1] = ay
 
 
 @njit(parallel=True, cache=False)
@@ -72,38 +85,18 @@ def kgc_drho(x, m, rho, u, offsets, indices, nf, breaks, frcoefs, h, unc, cor):
     hinv = 1.0 / h
     frnorm = hinv ** 4
     for a in prange(nf):
-        m00 = m01 = m11 = 0.0
-        xa0 = x[a, 0]; xa1 = x[a, 1]
-        for j in range(offsets[a], offsets[a + 1]):
-            b = indices[j]
-            d0 = xa0 - x[b, 0]; d1 = xa1 - x[b, 1]
-            r = math.sqrt(d0 * d0 + d1 * d1)
-            fr = eval_fr(r * hinv, breaks, frcoefs) * frnorm
-            V = m[b] / rho[b]
-            m00 -= V * fr * d0 * d0
-            m01 -= V * fr * d0 * d1
-            m11 -= V * fr * d1 * d1
-        det = m00 * m11 - m01 * m01
-        wallnb = False
-        for j in range(offsets[a], offsets[a + 1]):
-            if indices[j] >= nf:
-                wallnb = True
-        if det < 1e-3 * (0.5 * (m00 + m11)) ** 2 or (NOWALL and wallnb):
-            L00 = 1.0; L01 = 0.0; L11 = 1.0
-        else:
-            L00 = m11 / det; L01 = -m01 / det; L11 = m00 / det
+        L00, L01, L11 = correction(x, m, rho, a, offsets, indices, nf, breaks, frcoefs,
+                                   hinv, frnorm, True)
         su = sc = 0.0
         for j in range(offsets[a], offsets[a + 1]):
             b = indices[j]
-            d0 = xa0 - x[b, 0]; d1 = xa1 - x[b, 1]
-            r = math.sqrt(d0 * d0 + d1 * d1)
-            fr = eval_fr(r * hinv, breaks, frcoefs) * frnorm
-            w0 = u[a, 0] - u[b, 0]; w1 = u[a, 1] - u[b, 1]
+            d0, d1, fr = pair(x, a, b, breaks, frcoefs, hinv, frnorm)
+            w0, w1 = u[a, 0] - u[b, 0], u[a, 1] - u[b, 1]
             su += m[b] * (w0 * d0 + w1 * d1) * fr
-            g0 = L00 * d0 + L01 * d1; g1 = L01 * d0 + L11 * d1
-            sc += m[b] * (w0 * g0 + w1 * g1) * fr
+            sc += m[b] * (w0 * (L00 * d0 + L01 * d1) + w1 * (L01 * d0 + L11 * d1)) * fr
         unc[a] = su
         cor[a] = sc
+
 
 DRHO = int(os.environ.get("KGC_DRHO", "0"))
 orig_density_rate = M.WCSPH.density_rate
