@@ -165,51 +165,53 @@ def _make_rate(DIM, PERIODIC, BREAKS, FRCOEFS):
         L0, L1, L2 = L[0], L[1], L[2] if THREE else 0.0
         for t in prange(tasks.shape[0] - 1):
             for a in range(tasks[t], tasks[t + 1]):
+                # one pass: the moment matrix M and T_ij = Σ_b V_b f_r (u_a − u_b)_i x_ab,j,
+                # so that Σ_b V_b (u_a − u_b)·L_a ∇w = Σ_ij (L_a)_ij T_ij with L_a known
+                # only after the pass (L_a symmetric)
                 m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+                t00 = t01 = t02 = t10 = t11 = t12 = t20 = t21 = t22 = 0.0
+                dd = 0.0
                 xa0, xa1, xa2 = x[a, 0], x[a, 1], x[a, 2] if THREE else 0.0
-                for j in range(offsets[a], offsets[a + 1]):   # the moment matrix
-                    b = indices[j]
-                    e0, e1, e2, q = _separation(xa0, xa1, xa2, x, b, L0, L1, L2, P0, P1, P2,
-                                                THREE, hinv)
-                    vf = V[b] * eval_fr_select(q, BREAKS, FRCOEFS) * frnorm
-                    m00 -= vf * e0 * e0
-                    m01 -= vf * e0 * e1
-                    m11 -= vf * e1 * e1
-                    if THREE:
-                        m02 -= vf * e0 * e2
-                        m12 -= vf * e1 * e2
-                        m22 -= vf * e2 * e2
-                # L_a = M_a⁻¹ by the adjugate; the identity where M_a is singular
-                c00, c01, c02, c11, c12, c22, det, ok = _adjugate(m00, m01, m02, m11, m12,
-                                                                  m22, THREE)
-                if ok:
-                    c00, c01, c02 = c00 / det, c01 / det, c02 / det
-                    c11, c12, c22 = c11 / det, c12 / det, c22 / det
-                else:
-                    c00, c01, c02, c11, c12, c22 = 1.0, 0.0, 0.0, 1.0, 0.0, 1.0
                 ua0, ua1, ua2 = u[a, 0], u[a, 1], u[a, 2] if THREE else 0.0
                 rho_a = rho[a]
-                dr = 0.0
-                dd = 0.0
-                for j in range(offsets[a], offsets[a + 1]):   # the rate
+                for j in range(offsets[a], offsets[a + 1]):
                     b = indices[j]
                     e0, e1, e2, q = _separation(xa0, xa1, xa2, x, b, L0, L1, L2, P0, P1, P2,
                                                 THREE, hinv)
                     fr = eval_fr_select(q, BREAKS, FRCOEFS) * frnorm
-                    w0, w1 = ua0 - u[b, 0], ua1 - u[b, 1]
-                    g0 = c00 * e0 + c01 * e1
-                    g1 = c01 * e0 + c11 * e1
-                    s = w0 * g0 + w1 * g1
+                    vf = V[b] * fr
+                    w0, w1 = vf * (ua0 - u[b, 0]), vf * (ua1 - u[b, 1])
+                    m00 -= vf * e0 * e0
+                    m01 -= vf * e0 * e1
+                    m11 -= vf * e1 * e1
+                    t00 += w0 * e0
+                    t01 += w0 * e1
+                    t10 += w1 * e0
+                    t11 += w1 * e1
                     gx = delta_g[0] * e0 + delta_g[1] * e1
                     if THREE:
-                        w2 = ua2 - u[b, 2]
-                        g0 += c02 * e2
-                        g1 += c12 * e2
-                        s = w0 * g0 + w1 * g1 + w2 * (c02 * e0 + c12 * e1 + c22 * e2)
+                        w2 = vf * (ua2 - u[b, 2])
+                        m02 -= vf * e0 * e2
+                        m12 -= vf * e1 * e2
+                        m22 -= vf * e2 * e2
+                        t02 += w0 * e2
+                        t12 += w1 * e2
+                        t20 += w2 * e0
+                        t21 += w2 * e1
+                        t22 += w2 * e2
                         gx += delta_g[2] * e2
-                    dr += V[b] * s * fr
                     if b < n_fluid:
                         dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
+                # L_a = M_a⁻¹ by the adjugate; the identity where M_a is singular
+                c00, c01, c02, c11, c12, c22, det, ok = _adjugate(m00, m01, m02, m11, m12,
+                                                                  m22, THREE)
+                dr = c00 * t00 + c01 * (t01 + t10) + c11 * t11
+                if THREE:
+                    dr += (c02 * (t02 + t20) + c12 * (t12 + t21) + c22 * t22)
+                if ok:
+                    dr /= det
+                else:
+                    dr = t00 + t11 + t22
                 out[a] = rho_a * dr + delta_dc * dd
 
     return rate
