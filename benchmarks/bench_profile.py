@@ -10,7 +10,11 @@ model's sweep by default (``--sweep gather`` or ``pair_once``: :attr:`WCSPH.swee
 the pair-once list's builds shown apart (they happen inside the sweeps' time).
 
     python benchmarks/bench_profile.py [--quick] [--case cavity] [--nx 100] [--steps 2000]
-                                       [--threads 1] [--sweep pair_once]
+                                       [--threads 1] [--sweep pair_once] [--after 0.05]
+
+``--after T`` first runs the case to simulated time T, untimed, so that the profile is of
+the flow in motion (a dam break's column at rest rebuilds its neighbour list rarely; once
+it flows, about one step in five).
 """
 from __future__ import annotations
 
@@ -46,6 +50,8 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--sweep", choices=("gather", "pair_once"), default=None)
+    ap.add_argument("--after", type=float, default=0.0,
+                    help="simulated time to run, untimed, before profiling (0)")
     a = ap.parse_args(argv)
     if a.quick:
         a.nx, a.steps = 40, 1500
@@ -63,6 +69,10 @@ def main(argv=None):
     integ = s.integrator()
     integ.initialize(s.state)
     integ.step(s.state, s.dt)          # compile everything before timing
+    if a.after > 0:                    # the flow in motion: run to t = after, untimed
+        Simulation(s.model, s.state, dt=s.dt, t_end=a.after, integrator=integ,
+                   threads=a.threads).run()
+    builds0 = s.model.n_builds
     tm = _Timer()
     tm.wrap(s.model, "_build", "neighbour search")
     # WCSPH._sweep(state, acc=..., drho=..., ...): the sweep with its per-particle factors
@@ -92,7 +102,8 @@ def main(argv=None):
     print(f"{a.case} nx = {a.nx}: {n} particles ({s.state.n_fluid} fluid), {steps} steps, "
           f"{a.threads} thread(s), {total:.2f} s, "
           f"{n * steps / sim.wall_time_stepping / 1e6:.2f} M particle-steps/s stepping, "
-          f"{s.model.n_builds} neighbour builds, {s.model.traversal} sweep")
+          f"{s.model.n_builds - builds0} neighbour builds, {s.model.traversal} sweep"
+          + (f", from t = {a.after:g}" if a.after > 0 else ""))
     print(f"{'part':<50}{'seconds':>9}{'share':>8}")
     for k, v in sorted(parts.items(), key=lambda kv: -kv[1]):
         print(f"{k:<50}{v:>9.3f}{100 * v / total:>7.1f}%")

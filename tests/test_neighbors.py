@@ -273,3 +273,50 @@ def test_rows_past_n_full_list_their_neighbours_below_it_in_the_full_rows_order(
             want = row if a < n_full else row[row < n_full]
             np.testing.assert_array_equal(part.indices[part.offsets[a]:part.offsets[a + 1]],
                                           want)
+
+
+@pytest.mark.parametrize("dim,box", [(2, None), (2, (1.0, 1.0)), (3, None), (3, (1.0, 0.0, 1.0))])
+@pytest.mark.parametrize("n_full", [None, 700])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_rebuild_over_the_list_it_replaces_is_the_fresh_list_entry_for_entry(dim, box, n_full,
+                                                                               threads):
+    """The one-pass rebuild (rows staged in spans sized from the old list, then copied into
+    place) gives the two-pass list of the same positions exactly: after small moves, and
+    after a compression that makes rows outgrow their spans (the tasks filled again),
+    which is checked to happen."""
+    rng = np.random.default_rng(dim + (n_full or 0))
+    n = 2000 if dim == 2 else 1500
+    radius = 0.05 if dim == 2 else 0.12
+    x = rng.random((n, dim))
+    x = nb.wrap(x, box) if box is not None else x
+    fills = []
+    sweep = nb._sweep_cells
+
+    def counted(*a, **k):
+        fills.append(a[12])
+        return sweep(*a, **k)
+
+    numba.set_num_threads(threads)
+    try:
+        old = nb.find_neighbors(x, radius, box, n_full=n_full)
+        for move in ("small", "compressed"):
+            if move == "small":
+                y = x + rng.normal(scale=0.02 * radius, size=x.shape)
+            else:
+                y = 0.5 + 0.7 * (x - 0.5)
+            y = nb.wrap(y, box) if box is not None else y
+            fresh = nb.find_neighbors(y, radius, box, n_full=n_full)
+            fills.clear()
+            nb._sweep_cells = counted
+            try:
+                got = nb.find_neighbors(y, radius, box, reuse=old, n_full=n_full)
+            finally:
+                nb._sweep_cells = sweep
+            assert fills[0] == nb.STAGED and nb.COUNT not in fills
+            assert (nb.FILL in fills) == (move == "compressed")
+            np.testing.assert_array_equal(got.offsets, fresh.offsets)
+            np.testing.assert_array_equal(got.indices, fresh.indices)
+            assert got.scratch is not None
+            old = got
+    finally:
+        numba.set_num_threads(1)

@@ -5,14 +5,17 @@ O(N) time and memory:
 
 1. particles are binned into cubic cells of side ≥ radius (a few ulps more, so that binning
    round-off cannot put a pair closer than the radius more than one cell apart) and sorted by
-   cell with a counting sort (``order`` lists particles cell by cell, ``start`` indexes it);
+   cell with a counting sort (``order`` lists particles cell by cell, ``start`` indexes it;
+   the grid is :mod:`sphsim.cells`);
 2. each cell's 3^d neighbour cells are walked as 3^(d−1) runs of cells consecutive along the
    last axis (contiguous in the sorted order), each with the image shift (0 or ±L per axis)
    that a periodic wrap implies; where a periodic axis has only two cells, the other cell is
    visited through both of its images, of which at most one can be within the radius;
-3. a two-pass gather (count, prefix sum, fill, both branch-free; a ``prange`` over ranges
-   of cells of about equal work, each row written by one thread, no atomics) writes the
-   compressed sparse rows ``offsets`` (N+1,) int64 and ``indices`` (n_pairs,) int32. Row a
+3. a gather (branch-free; a ``prange`` over ranges of cells of about equal work, each row
+   written by one thread, no atomics) writes the compressed sparse rows ``offsets`` (N+1,)
+   int64 and ``indices`` (n_pairs,) int32: in two passes (count, prefix sum, fill) for a new
+   list, in one where the list being replaced is given, each range of cells staging its rows
+   in a span sized from the old rows and the rows then copied into place. Row a
    lists a's neighbours in a fixed, deterministic order (by neighbour cell, then by
    position in the counting sort). With ``n_full``, the rows from n_full on list only
    their neighbours below it, in the same order (a wall particle's fluid neighbours).
@@ -33,6 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from .cells import (_SUB, _bin, _bounds, _counting_sort, _grid, _sorted_coords,  # noqa: F401
+                    _stencil, grid_for_bounds)
 from .threads import TASKS, equal_work_ranges
 
 __all__ = ["NeighborList", "find_neighbors", "cell_order", "wrap", "periodic_lengths",
@@ -97,6 +102,7 @@ class NeighborList:
     box: np.ndarray
     tasks: np.ndarray | None = None
     n_full: int | None = None
+    scratch: np.ndarray | None = None   # the staging buffer of the next rebuild (find_neighbors)
 
     @property
     def n_pairs(self) -> int:
@@ -106,195 +112,11 @@ class NeighborList:
         return np.diff(self.offsets)
 
     def nbytes(self) -> int:
-        return self.offsets.nbytes + self.indices.nbytes
+        """The list's memory, its staging buffer included."""
+        extra = 0 if self.scratch is None else self.scratch.nbytes
+        return self.offsets.nbytes + self.indices.nbytes + extra
 
 
-@njit(cache=True)
-def _bin(x, lo, cell, ncell):
-    n, d = x.shape
-    cid = np.empty(n, dtype=np.int64)
-    for a in range(n):
-        c = 0
-        for k in range(d):
-            i = int((x[a, k] - lo[k]) / cell[k])
-            if i >= ncell[k]:
-                i = ncell[k] - 1
-            elif i < 0:
-                i = 0
-            c = c * ncell[k] + i
-        cid[a] = c
-    return cid
-
-
-@njit(cache=True)
-def _counting_sort(cid, ncells):
-    n = cid.shape[0]
-    start = np.zeros(ncells + 1, dtype=np.int64)
-    for a in range(n):
-        start[cid[a] + 1] += 1
-    for c in range(ncells):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    order = np.empty(n, dtype=np.int32)
-    for a in range(n):
-        c = cid[a]
-        order[fill[c]] = a
-        fill[c] += 1
-    return order, start
-
-
-@njit(cache=True)
-def _bounds(x):
-    """Per-axis minimum and maximum of x (N ≥ 1, d), one pass (NumPy's axis-0 reductions
-    on an (N, 2) array are strided and several times slower)."""
-    n, d = x.shape
-    lo = x[0].copy()
-    hi = x[0].copy()
-    for a in range(1, n):
-        for k in range(d):
-            v = x[a, k]
-            lo[k] = min(lo[k], v)   # (branch-free: data-dependent branches mispredict)
-            hi[k] = max(hi[k], v)
-    return lo, hi
-
-
-def _grid(x: np.ndarray, radius: float, L: np.ndarray, sub: int = 1):
-    """Cell grid for positions x (N, d): lower corner, cell sides, cells per axis.
-
-    Cells are at least radius/sub wide, with a relative margin of a few ulps per cell (far
-    above the rounding of binning a coordinate), so that any pair closer than the radius is
-    at most ``sub`` cells apart along every axis.
-    """
-    n, d = x.shape
-    xmin, xmax = _bounds(x) if n else (np.zeros(d), np.ones(d))
-    return grid_for_bounds(xmin, xmax, n, radius, L, sub)
-
-
-def grid_for_bounds(xmin, xmax, n: int, radius: float, L: np.ndarray, sub: int = 1):
-    """The cell grid of :func:`_grid` for positions with per-axis bounds ``xmin``, ``xmax``
-    (d,) and ``n`` particles in all: what a search over the union of several processes'
-    particles uses (:mod:`sphsim.parallel`), from their reduced bounds and count."""
-    d = L.shape[0]
-    periodic = L > 0
-    if np.any(periodic & (L < 2 * radius)):
-        raise ValueError(f"periodic box {L[periodic]} shorter than twice the search radius "
-                         f"{radius:g}: pairs would have several images")
-    # Non-finite positions (a run blowing up inside a step, before its health check sees
-    # it) are binned into edge cells rather than sizing the grid: the search stays defined
-    # and the check after the step reports the blow-up.
-    ok = np.isfinite(xmin) & np.isfinite(xmax)
-    xmin, xmax = np.where(ok, xmin, 0.0), np.where(ok, xmax, 0.0)
-    lo = np.where(periodic, 0.0, xmin)
-    span = np.where(periodic, L, xmax - lo)
-    side = np.full(d, radius / sub)
-    while True:
-        s = side * (1.0 + 16 * np.finfo(float).eps * (span / side + 2))
-        # periodic axes: floor(L/side) cells of side L/ncell ≥ side; open axes: cells of
-        # the minimum side, one more than the span needs so that the highest particle is in
-        ncell_f = np.maximum(np.where(periodic, np.floor(L / s), np.floor(span / s) + 1), 1)
-        # At most _MAX_CELLS_PER_PARTICLE cells a particle (and 4096): a sparse cloud
-        # spread far (particles flung away by a blow-up, or a few in a huge box) would
-        # otherwise ask for more cells than memory holds. Wider cells give the same pairs
-        # (any pair within the radius is still at most `sub` cells apart), only more
-        # candidates each; no run of a case here comes near the cap.
-        if np.prod(ncell_f) <= max(_MAX_CELLS_PER_PARTICLE * n, 4096):
-            break
-        side = side * 2.0
-    ncell = ncell_f.astype(np.int64)
-    cell = np.where(periodic, L / ncell, s)
-    return lo, cell, ncell
-
-
-@njit(cache=True)
-def _sorted_coords(x, order):
-    """Positions in cell order as (3, N) rows (zero-padded beyond d): contiguous candidates."""
-    n, d = x.shape
-    xs = np.zeros((3, n))
-    for p in range(n):
-        a = order[p]
-        for k in range(d):
-            xs[k, p] = x[a, k]
-    return xs
-
-
-@njit(cache=True)
-def _stencil(c, ncell, L, sub, lo_c, hi_c, sh):
-    """The neighbour cells of cell c as runs: run r is cells lo_c[r] … hi_c[r] (consecutive
-    along the last axis) seen through the image shift sh[r] (3,). Offsets −sub … sub along
-    every axis, in lexicographic order (axis 0 slowest). Where a periodic axis has fewer than
-    2·sub + 1 cells, a cell is reached through both of its images: at most one of them can be
-    within the radius (L ≥ 2 radius). Returns the number of runs."""
-    d = ncell.shape[0]
-    last = d - 1
-    width = 2 * sub + 1
-    idx = np.empty(d, dtype=np.int64)
-    rem = c
-    for k in range(last, -1, -1):
-        idx[k] = rem % ncell[k]
-        rem = rem // ncell[k]
-    nrun = 0
-    for s in range(width ** last):
-        t = s
-        flat = 0
-        stride = ncell[last]
-        ok = True
-        s0 = 0.0
-        s1 = 0.0
-        for k in range(last - 1, -1, -1):
-            off = t % width - sub
-            t = t // width
-            j = idx[k] + off
-            shk = 0.0
-            if j < 0:
-                if L[k] > 0.0:
-                    j += ncell[k]
-                    shk = L[k]      # b lies near L, a near 0: x_a − x_b + L
-                else:
-                    ok = False
-            elif j >= ncell[k]:
-                if L[k] > 0.0:
-                    j -= ncell[k]
-                    shk = -L[k]
-                else:
-                    ok = False
-            flat += j * stride
-            stride *= ncell[k]
-            if k == 0:
-                s0 = shk
-            else:
-                s1 = shk
-        if not ok:
-            continue
-        nl = ncell[last]
-        il = idx[last] - sub
-        ih = idx[last] + sub
-        periodic = L[last] > 0.0
-        for part in range(3):           # wrapped below, direct, wrapped above
-            if part == 0:
-                if not (periodic and il < 0):
-                    continue
-                lo, hi, shl = nl + il, nl - 1, L[last]
-            elif part == 1:
-                lo, hi, shl = max(il, 0), min(ih, nl - 1), 0.0
-            else:
-                if not (periodic and ih >= nl):
-                    continue
-                lo, hi, shl = 0, ih - nl, -L[last]
-            lo_c[nrun] = flat + lo
-            hi_c[nrun] = flat + hi
-            sh[nrun, 0] = s0
-            sh[nrun, 1] = s1
-            sh[nrun, 2] = 0.0
-            sh[nrun, last] = shl
-            nrun += 1
-    return nrun
-
-
-_MAX_CELLS_PER_PARTICLE = 16   # see _grid
-
-_SUB = 1     # cells per search radius (3^d stencil). Half-radius cells (5^d stencil) visit
-             # fewer candidates, but their shorter runs make the sweeps slower
-             # (see docs/performance.md)
 
 
 def _cell_tasks(start: np.ndarray, full_end: np.ndarray) -> np.ndarray:
@@ -347,36 +169,42 @@ def _scan(xs, i0, i1, xa0, xa1, xa2, s0, s1, s2, r2max, buf, m, fill, three):
 
 
 def _make_sweep_cells(three: bool):
-    """The count/fill sweep for 3D positions (``three``) or for d ≤ 2, where the padded
-    third axis is dropped at compile time (faster, with the same pair set and order: see
-    docs/performance.md)."""
+    """The count/fill/staged sweep for 3D positions (``three``) or for d ≤ 2, where the
+    padded third axis is dropped at compile time (faster, with the same pair set and order:
+    see docs/performance.md)."""
     THREE = bool(three)
 
     @njit(cache=True, parallel=True)
     def sweep_cells(xs, L, ncell, sub, r2max, order, start, full_end, n_full, counts, offsets,
-                    indices, fill, tasks):
-        """Count (fill=False: counts[a]) or write (fill=True: indices from offsets[a])
-        the neighbours of every particle, a prange over the cell ranges ``tasks``; a
-        particle a ≥ n_full scans only the rows < n_full of each cell (its first
-        full_end[c] − start[c]).
+                    indices, mode, tasks, tpos, rowpos, tfail):
+        """One pass over the candidates of every particle, a prange over the cell ranges
+        ``tasks``; a particle a ≥ n_full scans only the rows < n_full of each cell (its
+        first full_end[c] − start[c]). ``mode`` COUNT: counts[a]; FILL: the rows into
+        indices from offsets[a]; STAGED: counts[a], and each task's rows one after the other
+        into its own span tpos[t] … tpos[t+1] of ``indices`` (a staging buffer), row a from
+        rowpos[a] — or, once the span is full, rowpos[a] = −1 and tfail[t] = 1 (the task is
+        filled again later).
 
-        Both passes are branch-free in the candidate loop: the count adds the comparison,
+        Every mode is branch-free in the candidate loop: the count adds the comparison,
         the fill writes every candidate's sorted position into a per-task buffer and
         advances past it only if it is a neighbour, then copies the row out through
         ``order`` (a data-dependent branch there mispredicted on about a third of the
         candidates and made the fill three times slower than the count)."""
         d = ncell.shape[0]
         nmax = 3 * (2 * sub + 1) ** (d - 1)
+        write = mode != COUNT
         for t in prange(tasks.shape[0] - 1):
             lo_c = np.empty(nmax, dtype=np.int64)
             hi_c = np.empty(nmax, dtype=np.int64)
             sh = np.zeros((nmax, 3))
-            buf = np.empty(256 if fill else 0, dtype=indices.dtype)
+            buf = np.empty(256 if write else 0, dtype=indices.dtype)
+            pos = tpos[t] if mode == STAGED else 0
+            end = tpos[t + 1] if mode == STAGED else 0
             for c in range(tasks[t], tasks[t + 1]):
                 if start[c] == start[c + 1]:
                     continue
                 nrun = _stencil(c, ncell, L, sub, lo_c, hi_c, sh)
-                if fill:
+                if write:
                     ncand = 0
                     for r in range(nrun):
                         ncand += start[hi_c[r] + 1] - start[lo_c[r]]
@@ -390,35 +218,76 @@ def _make_sweep_cells(three: bool):
                     if order[p] < n_full:     # a full row: every candidate of each run
                         for r in range(nrun):
                             m = _scan(xs, start[lo_c[r]], start[hi_c[r] + 1], xa0, xa1, xa2,
-                                      sh[r, 0], sh[r, 1], sh[r, 2], r2max, buf, m, fill,
+                                      sh[r, 0], sh[r, 1], sh[r, 2], r2max, buf, m, write,
                                       THREE)
                     else:                     # the rows < n_full of each cell of each run
                         for r in range(nrun):
                             for cc in range(lo_c[r], hi_c[r] + 1):
                                 m = _scan(xs, start[cc], full_end[cc], xa0, xa1, xa2,
-                                          sh[r, 0], sh[r, 1], sh[r, 2], r2max, buf, m, fill,
+                                          sh[r, 0], sh[r, 1], sh[r, 2], r2max, buf, m, write,
                                           THREE)
-                    if fill:
-                        o = offsets[order[p]]
+                    a = order[p]
+                    if mode == COUNT:
+                        counts[a] = m
+                    elif mode == FILL:
+                        o = offsets[a]
                         for k in range(m):
                             indices[o + k] = order[buf[k]]
                     else:
-                        counts[order[p]] = m
+                        counts[a] = m
+                        if pos + m <= end:
+                            for k in range(m):
+                                indices[pos + k] = order[buf[k]]
+                            rowpos[a] = pos
+                            pos += m
+                        else:
+                            rowpos[a] = -1
+                            pos = end + 1     # (no later row of the task fits either)
+                            tfail[t] = 1
 
     return sweep_cells
 
 
+COUNT, FILL, STAGED = 0, 1, 2   # the modes of the cell sweep
 _sweep_cells_2d = _make_sweep_cells(False)
 _sweep_cells_3d = _make_sweep_cells(True)
+_NONE_I64 = np.empty(0, dtype=np.int64)
+_NONE_I8 = np.empty(0, dtype=np.int8)
 
 
-# (14 arguments: the kernel's, passed through to the variant of the dimension)
+# (17 arguments: the kernel's, passed through to the variant of the dimension)
 def _sweep_cells(xs, L, ncell, sub, r2max, order, start, full_end, n_full, counts, offsets,
-                 indices, fill, tasks):
+                 indices, mode, tasks, tpos=_NONE_I64, rowpos=_NONE_I64, tfail=_NONE_I8):
     """:func:`_make_sweep_cells`'s variant for the dimension of ``ncell``."""
     f = _sweep_cells_3d if ncell.shape[0] == 3 else _sweep_cells_2d
     f(xs, L, ncell, sub, r2max, order, start, full_end, n_full, counts, offsets, indices,
-      fill, tasks)
+      mode, tasks, tpos, rowpos, tfail)
+
+
+@njit(cache=True, parallel=True)
+def _staging_spans(order, start, tasks, prev_counts, out):
+    """Each task's span of the staging buffer (out[t + 1] − out[t] after the caller's
+    prefix sum): what its particles' rows held in the list being replaced, an eighth more,
+    and 2 a row. A particle moves by less than half the Verlet skin between two builds, so
+    a row changes by a few neighbours; a task whose rows outgrow its span is filled again
+    (:func:`find_neighbors`)."""
+    for t in prange(tasks.shape[0] - 1):
+        s = 0
+        for p in range(start[tasks[t]], start[tasks[t + 1]]):
+            c = prev_counts[order[p] + 1] - prev_counts[order[p]]
+            s += c + c // 8 + 2
+        out[t + 1] = s
+
+
+@njit(cache=True, parallel=True)
+def _copy_staged(stage, rowpos, offsets, indices):
+    """The staged rows (rowpos[a] ≥ 0) to their places in the compressed rows."""
+    for a in prange(rowpos.shape[0]):
+        q = rowpos[a]
+        if q >= 0:
+            o = offsets[a]
+            for k in range(offsets[a + 1] - o):
+                indices[o + k] = stage[q + k]
 
 
 def find_neighbors(x: np.ndarray, radius: float, box=None,
@@ -430,7 +299,10 @@ def find_neighbors(x: np.ndarray, radius: float, box=None,
     ``reuse``: a list that is no longer needed (the one this search replaces); its arrays
     are overwritten and returned as the new list's where they are large enough. Writing
     over memory the last sweeps have just read keeps it in cache, which is faster than
-    writing into fresh arrays (see docs/performance.md).
+    writing into fresh arrays (see docs/performance.md). A list of the same particles
+    (and ``n_full``) is rebuilt in one pass over the candidates instead of two: each range
+    of cells stages its rows in a span sized from the old list's rows, and the rows are
+    then copied into place (the list is the same, entry for entry).
     ``n_full``: rows a ≥ n_full list only their neighbours b < n_full (each in the order
     of the full row): the solver's wall particles, after the fluid, need their fluid
     neighbours alone, and in a tank most pairs are wall–wall ones. Default: every row full.
@@ -448,23 +320,37 @@ def find_neighbors(x: np.ndarray, radius: float, box=None,
     full_end = start[1:] if n_full == n else _full_ends(order, start, n_full)
     xs = _sorted_coords(x, order)
     r2 = float(radius) ** 2
-    if reuse is not None and reuse.offsets.shape == (n + 1,):
-        offsets = reuse.offsets
-    else:
-        offsets = np.empty(n + 1, dtype=np.int64)
-    offsets[0] = 0
-    none = np.empty(0, dtype=np.int64)
     tasks = _cell_tasks(start, full_end)
-    # the counts go straight into offsets[1:], summed there in place
-    _sweep_cells(xs, L, ncell, _SUB, r2, order, start, full_end, n_full, offsets[1:], none,
-                 np.empty(0, np.int32), False, tasks)
+    args = (xs, L, ncell, _SUB, r2, order, start, full_end, n_full)
+    same = (reuse is not None and reuse.offsets.shape == (n + 1,)
+            and reuse.n_full == n_full)
+    offsets = reuse.offsets if same else np.empty(n + 1, dtype=np.int64)
+    scratch = None
+    if same:                      # one pass: stage, then copy into place
+        tpos = np.zeros(tasks.shape[0], dtype=np.int64)
+        _staging_spans(order, start, tasks, reuse.offsets, tpos)
+        np.cumsum(tpos, out=tpos)
+        scratch = reuse.scratch
+        if scratch is None or scratch.shape[0] < tpos[-1]:
+            scratch = np.empty(int(tpos[-1]) + int(tpos[-1]) // 20 + 16, dtype=np.int32)
+        rowpos = np.empty(n, dtype=np.int64)
+        tfail = np.zeros(tasks.shape[0] - 1, dtype=np.int8)
+        _sweep_cells(*args, offsets[1:], _NONE_I64, scratch, STAGED, tasks, tpos, rowpos,
+                     tfail)
+    else:                         # two passes: count, then fill
+        _sweep_cells(*args, offsets[1:], _NONE_I64, np.empty(0, np.int32), COUNT, tasks)
+    offsets[0] = 0
     np.cumsum(offsets[1:], out=offsets[1:])
     n_pairs = int(offsets[-1])
     indices = reuse_indices(None if reuse is None else reuse.indices, n_pairs, np.int32)
-    _sweep_cells(xs, L, ncell, _SUB, r2, order, start, full_end, n_full, none, offsets,
-                 indices, True, tasks)
+    if same:
+        _copy_staged(scratch, rowpos, offsets, indices)
+        for t in np.flatnonzero(tfail):          # the tasks whose rows outgrew their span
+            _sweep_cells(*args, _NONE_I64, offsets, indices, FILL, tasks[t:t + 2])
+    else:
+        _sweep_cells(*args, _NONE_I64, offsets, indices, FILL, tasks)
     return NeighborList(offsets=offsets, indices=indices, radius=float(radius), box=L,
-                        n_full=n_full)
+                        n_full=n_full, scratch=scratch)
 
 
 def reuse_indices(old: np.ndarray | None, n: int, dtype) -> np.ndarray:

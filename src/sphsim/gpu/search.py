@@ -199,7 +199,7 @@ _FILL = _make_walk(True)
 
 def grid_for(lo_x, hi_x, radius, L, n):
     """(lo, side, ncell) of the cell grid (3 entries; a 2D grid has one cell along z), as
-    :func:`sphsim.neighbors._grid` sizes it, from the particles' bounding box."""
+    :func:`sphsim.cells._grid` sizes it, from the particles' bounding box."""
     d = L.shape[0]
     lo = np.zeros(3)
     side = np.ones(3)

@@ -5,7 +5,7 @@ its 3^d stencil, in a fixed order) and, within a cell, by row index (a stable co
 A rank's local state holds a subset of the particles (owned + halo) in another order; its
 rows are the single-process rows when
 
-- the cells are the same: the grid (:func:`sphsim.neighbors.grid_for_bounds`) comes from the
+- the cells are the same: the grid (:func:`sphsim.cells.grid_for_bounds`) comes from the
   bounds and count of all particles, reduced over the ranks;
 - within a cell, candidates come in the order of their single-process row (``row``, a key
   each particle carries): the local particles are sorted by it before the counting sort;
