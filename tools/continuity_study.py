@@ -14,7 +14,9 @@ it runs the case and prints its validation rows:
 
 (``CASE`` names another case, default elliptical_drop; ``OV`` its parameters, as JSON;
 2D; the replaced acceleration is the pressure force alone, without gravity, viscosity
-or wall forces: for the drop, which has none of them.) ``continuity =
+or wall forces: for the drop, which has none of them. ``DIFF=1`` keeps the model's whole
+acceleration and swaps only its pressure force, (KGC) corrected for uncorrected: for a
+case with gravity and walls, such as the standing wave.) ``continuity =
 k_family`` in ``OV`` keeps the case's own renormalised rate from being applied too.
 """
 import importlib
@@ -116,8 +118,22 @@ def density_rate(self, state, out=None, grad_c=None, u_adv=None):
 MODE = int(os.environ.get("KGC", "1"))
 
 
+DIFF = int(os.environ.get("DIFF", "0"))
+orig_acceleration = M.WCSPH.acceleration
+
+
 def acceleration(self, state, out=None, u_visc=None, grad_c=None, u_shift=None):
     nf = state.n_fluid
+    if DIFF:   # the model's whole acceleration, its pressure force swapped for the corrected
+        out = orig_acceleration(self, state, out, u_visc, grad_c, u_shift)
+        nl, k = self.neighbors, self.kernel
+        cor, unc = np.empty((nf, self.dim)), np.empty((nf, self.dim))
+        kgc_acc(state.x, state.m, state.rho, state.p, nl.offsets, nl.indices, nf, k.breaks,
+                k.frcoefs, self.h, cor, MODE)
+        kgc_acc(state.x, state.m, state.rho, state.p, nl.offsets, nl.indices, nf, k.breaks,
+                k.frcoefs, self.h, unc, 0)
+        out += cor - unc
+        return out
     out = np.empty((nf, self.dim)) if out is None else out
     self.update_neighbors(state)
     self.update_pressure(state, u_visc)
