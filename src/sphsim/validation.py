@@ -194,6 +194,12 @@ PEERS = [
      "2,131 s, 1 thread, the dense output included",
      "`python benchmarks/vs_pysph_time_to_solution.py --threads 1 --sphsim-nx 100 "
      "--pysph-nx 100`"),
+    ("cavity_re1000", "the same example, Re = 1000, nx = 50, t = 30, one thread, scored as "
+     "sphsim scores its own (J^γ against Ghia {against the converged solution} [sphsim's "
+     "primary score]; sphsim at t = 30: 0.0409 / 0.0314 in 94 s)",
+     "0.0542 / 0.0474 (0.10) {0.0542 / 0.0567} [0.0430 / 0.0331]",
+     "767 s, 1 thread, the dense output included",
+     "`python benchmarks/vs_pysph_cavity_accuracy.py --nx 50 --re 1000 --tf 30 --threads 1`"),
     ("dam_break_adami", "PySPH 1.0b2 `dam_break_2d` as shipped, scheme `aha` (Adami walls), "
      "dx = a/33; front = largest x [connected front]: on Martin & Moyce's clock (shifted to "
      "Z = 1.44 at T = 1.19), Table 2, 1.43 ≤ T ≤ 3.33, RMS (max) {shift}; raw clock, T ≤ 3",
