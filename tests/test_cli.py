@@ -63,7 +63,8 @@ def test_run_writes_result_layout(tmp_path, capsys):
     # found by a random-configuration sweep over every case (2026-12-15): a range beyond
     # the support, and the mirror wall model in a case without wall normals
     (["run", "couette", "--set", "wall=lj", "--set", "lj_r0=2"], "exceeds the kernel support"),
-    (["run", "dam_break", "--set", "wall=adami_mirror"], "does not provide"),
+    (["run", "dam_break", "--set", "wall=adami_mirror", "--set", "backstop=pair"],
+     "does not provide"),
     (["validate", "all", "--only", "nope"], "no validation named 'nope'"),
     (["run", "couette", "--t-end", "nan"], "--t-end must be a positive, finite time"),
 ])

@@ -34,7 +34,7 @@ H1 = "h_over_dx=1.0"
 CASES = {   # name: (case, nx, steps, overrides...)
     "cavity": ("cavity", 8, 10),
     "cavity_lj": ("cavity", 8, 10, "wall=lj"),
-    "dam_break": ("dam_break", 6, 10),
+    "dam_break": ("dam_break", 6, 10, "backstop=pair"),   # (the device's backstop form)
     "poiseuille": ("poiseuille", 6, 10, H1),
     "taylor_green": ("taylor_green", 6, 20, H1),
     "hydrostatic3d": ("hydrostatic3d", 4, 10, H1),

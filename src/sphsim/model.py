@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import kernels as _kernels
+from .backstop import normal_backstop
 from .config import ConfigError
 from .eos import Tait, tait_pressure
 from .forces import (MirrorGeometry, PairParams, SweepParticles, gather_pairs, particle_factors,
@@ -38,6 +39,7 @@ __all__ = ["WCSPH", "SWEEPS", "DENSITY_DIFFUSION"]
 SWEEPS = ("pair_once", "gather")   # the pair traversals of WCSPH.sweep
 DENSITY_DIFFUSION = ("none", "molteni", "fourtakas", "antuono")   # WCSPH.density_diffusion
 CONTINUITY = ("k_family", "renormalised")                         # WCSPH.continuity
+BACKSTOPS = ("pair", "normal")                                     # WCSPH.backstop
 
 
 def _make_max_displacement2(par, dim):
@@ -103,6 +105,11 @@ class WCSPH:
         r0 = wall spacing and D = ½ (c0 r0 / h)², the stiffest wall whose small oscillations
         (ω² = 8 D / r0²) are resolved by the acoustic step 0.25 h/c0 with ω δt ≤ ½; D = 0
         switches it off. Only used if the wall model uses LJ (or lj_D is given).
+    backstop : how that repulsion acts: ``"pair"`` — along each fluid–wall pair, the seed's
+        §2; ``"normal"`` — along each wall particle's normal, a function of the distance to
+        the wall surface (:mod:`sphsim.backstop`): the same anywhere along a flat wall,
+        where the pair form drags on a particle that slides over the wall lattice. Needs
+        ``state.extra['wall_normal']`` and ``['wall_depth']``; CPU, one process.
     viscosity_correction : None, or an arrangement of
         :func:`~sphsim.forces.viscous_lattice_factor` ("lattice", "rows", "isotropic"): the
         dissipative force is divided by that factor λ so that the discrete viscous sum is
@@ -157,6 +164,7 @@ class WCSPH:
     wall_spacing: float | None = None
     lj_D: float | None = None
     lj_r0: float | None = None
+    backstop: str = "pair"
     viscosity_correction: str | None = None
     viscous: str = "central"
     transport_stress: bool = False
@@ -183,6 +191,9 @@ class WCSPH:
         if self.lj_D is None:
             self.lj_D = (0.5 * (self.eos.c0 * self.lj_r0 / self.h) ** 2
                          if self.wall.uses_lj else 0.0)
+        if self.backstop not in BACKSTOPS:
+            raise ConfigError(f"unknown backstop {self.backstop!r}; known: "
+                              f"{', '.join(BACKSTOPS)}")
         if self.viscous not in ("central", "morris"):
             raise ValueError(f"unknown viscous form {self.viscous!r}; known: central, morris")
         if self.density_diffusion not in DENSITY_DIFFUSION:
@@ -205,6 +216,7 @@ class WCSPH:
         self._delta_g = (self.eos.rho0 / self.eos.c0 ** 2 * self.body_acceleration
                          if self.density_diffusion == "fourtakas" else np.zeros(self.dim))
         self._rho_grad = self._rho_grad_tasks = self._rho_grad_of = None
+        self._backstop_tasks = self._backstop_of = None   # the normal backstop's row ranges
         self.visc_scale = (1.0 / viscous_lattice_factor(self.kernel, self.h, self.dx,
                                                         self.viscosity_correction,
                                                         form=self.viscous)
@@ -295,7 +307,8 @@ class WCSPH:
                    and self.density_diffusion == "antuono")
         params = PairParams(
             L=self.box, h=float(self.h), nu=float(self.nu), visc_scale=float(self.visc_scale),
-            k=float(self.k), D=float(self.lj_D), r0=float(self.lj_r0),
+            k=float(self.k), D=0.0 if self.backstop == "normal" else float(self.lj_D),
+            r0=float(self.lj_r0),
             delta_dc=float(self._delta_dc), delta_g=self._delta_g,
             rho_grad=self._density_gradient(state) if antuono else None)
         sweep(particles, self._pairs(state), params,
@@ -399,9 +412,27 @@ class WCSPH:
         self.update_pressure(state, u_visc)
         u_shift_all = None if u_shift is None else self._with_walls(state, u_shift, None)
         self._sweep(state, acc=out, grad_c=grad_c, u_shift=u_shift_all)
+        if self.backstop == "normal" and self.lj_D > 0.0 and state.n > nf:
+            self._normal_backstop(state, out)
         if self.body_acceleration.any():  # (a zero vector would be a pass for nothing)
             out += self.body_acceleration
         return out
+
+    def _normal_backstop(self, state, out) -> None:
+        """Add the wall-normal repulsion (:mod:`sphsim.backstop`); s0 = dx/2, the first row."""
+        nl, nf = self.neighbors, state.n_fluid
+        key = (id(nl), self.n_builds, nf)
+        if self._backstop_of != key:
+            self._backstop_tasks = equal_work_ranges(nl.offsets, 0, nf)
+            self._backstop_of = key
+        normal, depth = state.extra.get("wall_normal"), state.extra.get("wall_depth")
+        if normal is None or depth is None:
+            raise ValueError("backstop 'normal' needs state.extra['wall_normal'] and "
+                             "['wall_depth'] (sphsim.walls.box_wall_geometry)")
+        k = self.kernel
+        normal_backstop(state.x, nl.offsets, nl.indices, self._backstop_tasks, nf, normal,
+                        depth, self.box, k.breaks, k.coefs, float(self.h), 0.5 * self.dx,
+                        float(self.lj_D), out)
 
     def density_rate(self, state: ParticleState, out: np.ndarray | None = None,
                      grad_c: np.ndarray | None = None,
@@ -464,6 +495,5 @@ class WCSPH:
             "lj_D": self.lj_D, "lj_r0": self.lj_r0, "viscosity_scale": self.visc_scale,
             "viscous": self.viscous, "transport_stress": self.transport_stress,
             "density_diffusion": self.density_diffusion, "delta": self.delta,
-            "continuity": self.continuity,
-            "skin": self.skin,
+            "continuity": self.continuity, "skin": self.skin, "backstop": self.backstop,
         }

@@ -159,9 +159,9 @@ def run_case(case, out_dir, *, config_file=None, overrides: dict | None = None,
     setup = mod.build(cfg)
     _check_setup(setup, mod.name)
     ctl.resolve(setup)
-    if ctl.device == "cuda" and _renormalised(setup):
-        raise ConfigError("continuity 'renormalised' runs on the CPU (--device cpu), not on a "
-                          "CUDA device")
+    if ctl.device == "cuda" and _cpu_only(setup):
+        raise ConfigError(f"{_cpu_only(setup)} runs on the CPU (--device cpu), not on a CUDA "
+                          "device")
     planned = setup.t_end / setup.dt if steps is None else steps
     if planned > MAX_STEPS:
         raise ConfigError(f"this run would take {planned:.3g} steps (dt = {setup.dt:.3g} s, set "
@@ -193,8 +193,14 @@ def _end_time(t_end) -> float:
     return t
 
 
-def _renormalised(setup) -> bool:
-    return getattr(setup.model, "continuity", "k_family") == "renormalised"
+def _cpu_only(setup) -> str | None:
+    """What of the set-up's model runs on the CPU, in one process, only (None: nothing)."""
+    m = setup.model
+    if getattr(m, "continuity", "k_family") == "renormalised":
+        return "continuity 'renormalised'"
+    if getattr(m, "backstop", "pair") == "normal" and getattr(m, "lj_D", 0.0) > 0.0:
+        return "the normal backstop (backstop 'normal')"
+    return None
 
 
 def _check_setup(setup, case: str) -> None:
@@ -245,9 +251,9 @@ def resume_case(out_dir, *, steps: int | None = None, t_end: float | None = None
     setup.state = state
     setup.dt = dt
     ctl.resolve(setup)
-    if ctl.device == "cuda" and _renormalised(setup):
-        raise ConfigError("continuity 'renormalised' runs on the CPU (--device cpu), not on a "
-                          "CUDA device")
+    if ctl.device == "cuda" and _cpu_only(setup):
+        raise ConfigError(f"{_cpu_only(setup)} runs on the CPU (--device cpu), not on a CUDA "
+                          "device")
     if steps is None and t_end is None:
         steps = meta.get("steps")   # the run's own end; an explicit --t-end replaces both
     by_steps = steps is not None and state.step >= steps

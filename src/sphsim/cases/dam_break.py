@@ -29,8 +29,11 @@ Adami walls carry a Lennard-Jones backstop (``wall_backstop``, default on; D = 5
 Monaghan's 1994 value for a free surface of depth 2a, r0 = the wall spacing): the
 extrapolated wall pressure holds the fluid off a wall only where the fluid's own pressure
 does, and at the free-surface contact line — the surge's tip, the column's edge against a 3D
-tank's z walls — that pressure is about zero. It acts only on a fluid particle closer to a
-wall particle than the wall spacing, closer than the fluid starts.
+tank's z walls — that pressure is about zero. It acts only on a fluid particle closer to the
+wall than the fluid starts, along the wall's normal (``backstop = normal``,
+:mod:`sphsim.backstop`): along each fluid–wall pair (``pair``) the wall lattice drags on the
+particles that slide over it, which slows the surge (on Martin & Moyce's clock, nx = 40:
+3.0 % RMS against 2.3 %).
 """
 from __future__ import annotations
 
@@ -42,10 +45,10 @@ import numpy as np
 
 from ..config import ConfigError, Param
 from ..eos import Tait
-from ..model import DENSITY_DIFFUSION, WCSPH
+from ..model import BACKSTOPS, DENSITY_DIFFUSION, WCSPH
 from ..monitors import MAX_DENSITY_DEVIATION
 from ..state import Kind, ParticleState
-from ..walls import box_walls, get_model, layers_for
+from ..walls import box_wall_geometry, box_walls, get_model, layers_for
 from . import (Setup, auto, check_kernel_range, choose_time_step, common_params, lattice,
                run_options, support_radius)
 
@@ -66,6 +69,11 @@ PARAMS = common_params(nx=25, t_end=None, h_over_dx=1.5, output_interval=None,
     Param("delta", 0.1, "float", "", "δ of the density diffusion", lo=0, hi=1),
     Param("wall_backstop", True, "bool", "",
           "with Adami walls, the Lennard-Jones repulsion too (D = 5 g 2a, r0 = wall spacing)"),
+    Param("backstop", "normal", "str", "",
+          "how the Adami walls' backstop acts: normal (along the wall's normal, a function "
+          "of the distance to the wall surface) or pair (along each fluid–wall pair, as the "
+          "LJ walls' repulsion, §2)",
+          choices=BACKSTOPS),
 ]
 
 
@@ -135,6 +143,13 @@ def build(cfg: dict, dim: int = 2) -> Setup:
     walls = box_walls([0.0] * dim, tank, dxw, layers_for(radius, dxw), sides=sides,
                       rho0=rho0)
     state = ParticleState.concat(fluid, walls)
+    # (the seed's LJ walls are that repulsion, along each pair: §2 as it stands)
+    backstop = "pair" if wall.uses_lj else cfg["backstop"]
+    if backstop == "normal":   # each wall particle's normal and depth (the tank's box)
+        inner_lo = [0.0, 0.0] + ([] if dim == 2 else [-np.inf if box is not None else 0.0])
+        inner_hi = [W, np.inf] + ([] if dim == 2 else [np.inf if box is not None else Dz])
+        state.extra["wall_normal"], state.extra["wall_depth"] = box_wall_geometry(
+            state.x, state.kind, inner_lo, inner_hi)
     u_ref = math.sqrt(2 * g * 2 * a)
     gvec = (0.0, -g, 0.0)[:dim]
     lj_D = cfg.get("lj_D")
@@ -143,7 +158,7 @@ def build(cfg: dict, dim: int = 2) -> Setup:
     try:
         model = WCSPH(dim=dim, h=h, dx=dx, eos=eos, nu=cfg["nu"], k=cfg["k"],
                       kernel=cfg["kernel"], wall=wall, body_acceleration=gvec, box=box,
-                      lj_D=lj_D, lj_r0=cfg.get("lj_r0"),
+                      lj_D=lj_D, lj_r0=cfg.get("lj_r0"), backstop=backstop,
                       viscosity_correction="isotropic" if cfg["viscosity_correction"]
                       else None,
                       density_diffusion=cfg["density_diffusion"], delta=cfg["delta"])

@@ -32,7 +32,10 @@ from . import dam_break as _d
 
 NAME = "dam_break3d"
 DESCRIPTION = "3D dam break (the 2D column extruded in z), surge front vs Martin & Moyce"
-_DEFAULTS_3D = {"nx": 10, "tank_width": 5.0}
+# backstop: the pair form — with the normal form the surge's impact on the far wall (at
+# t = 0.2, the end of the validation run) leaves particles in the corners with the z walls
+# 10.4 % light (nx = 16), past the health check's bound; its front 1.1 % against 1.3 %
+_DEFAULTS_3D = {"nx": 10, "tank_width": 5.0, "backstop": "pair"}
 PARAMS = [replace(p, default=_DEFAULTS_3D.get(p.name, p.default)) for p in _d.PARAMS] + [
     Param("depth", 0.5, "float", "a", "extent of the column and tank in z, in units of a",
           lo=0, lo_open=True, hi=50.0),

@@ -257,8 +257,8 @@ def run_case(case: str, out_dir, *, comm=None, **options):
         raise ConfigError(f"--steps must be ≥ 0, got {steps}")
     setup = mod.build(cfg)
     _runner._check_setup(setup, mod.name)
-    if _runner._renormalised(setup):
-        raise ConfigError("continuity 'renormalised' runs in one process, not over MPI ranks")
+    if _runner._cpu_only(setup):
+        raise ConfigError(f"{_runner._cpu_only(setup)} runs in one process, not over MPI ranks")
     _prepare(setup)
     planned = setup.t_end / setup.dt if steps is None else steps
     if planned > _runner.MAX_STEPS:
