@@ -36,7 +36,7 @@ __all__ = ["normal_backstop"]
 S_FLOOR = 0.05   # s is floored at S_FLOOR × s0 (see the module docstring)
 
 
-# (15 arguments: the flat arrays and scalars of one gather, as the sweeps take theirs)
+# (14 arguments: the flat arrays and scalars of one gather, as the sweeps take theirs)
 @njit(cache=True, parallel=True)
 def normal_backstop(x, offsets, indices, tasks, n_fluid, normal, depth, L, breaks, coefs,
                     h, s0, D, out):
