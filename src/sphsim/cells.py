@@ -71,7 +71,8 @@ def _grid(x: np.ndarray, radius: float, L: np.ndarray, sub: int = 1):
     return grid_for_bounds(xmin, xmax, n, radius, L, sub)
 
 
-def grid_for_bounds(xmin, xmax, n: int, radius: float, L: np.ndarray, sub: int = 1):
+def grid_for_bounds(xmin, xmax, n: int, radius: float, L: np.ndarray, sub: int = 1,
+                    max_cells_per_particle: int | None = None):
     """The cell grid of :func:`_grid` for positions with per-axis bounds ``xmin``, ``xmax``
     (d,) and ``n`` particles in all: what a search over the union of several processes'
     particles uses (:mod:`sphsim.parallel`), from their reduced bounds and count."""
@@ -88,6 +89,7 @@ def grid_for_bounds(xmin, xmax, n: int, radius: float, L: np.ndarray, sub: int =
     lo = np.where(periodic, 0.0, xmin)
     span = np.where(periodic, L, xmax - lo)
     side = np.full(d, radius / sub)
+    cap = _MAX_CELLS_PER_PARTICLE if max_cells_per_particle is None else max_cells_per_particle
     while True:
         s = side * (1.0 + 16 * np.finfo(float).eps * (span / side + 2))
         # periodic axes: floor(L/side) cells of side L/ncell ≥ side; open axes: cells of
@@ -98,7 +100,7 @@ def grid_for_bounds(xmin, xmax, n: int, radius: float, L: np.ndarray, sub: int =
         # otherwise ask for more cells than memory holds. Wider cells give the same pairs
         # (any pair within the radius is still at most `sub` cells apart), only more
         # candidates each; no run of a case here comes near the cap.
-        if np.prod(ncell_f) <= max(_MAX_CELLS_PER_PARTICLE * n, 4096):
+        if np.prod(ncell_f) <= max(cap * n, 4096):
             break
         side = side * 2.0
     ncell = ncell_f.astype(np.int64)

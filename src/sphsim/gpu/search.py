@@ -27,6 +27,7 @@ import math
 import numpy as np
 from numba import cuda, float64
 
+from ..cells import grid_for_bounds
 from ..neighbors import min_image
 from .launch import TPB, block_max, block_min, blocks, grid_reduce_size
 
@@ -199,25 +200,15 @@ _FILL = _make_walk(True)
 
 def grid_for(lo_x, hi_x, radius, L, n):
     """(lo, side, ncell) of the cell grid (3 entries; a 2D grid has one cell along z), as
-    :func:`sphsim.cells._grid` sizes it, from the particles' bounding box."""
+    :func:`sphsim.cells.grid_for_bounds` sizes it, from the particles' bounding box, with at
+    most ``_MAX_CELLS_PER_PARTICLE`` cells a particle."""
     d = L.shape[0]
     lo = np.zeros(3)
     side = np.ones(3)
     ncell = np.ones(3, dtype=np.int64)
-    periodic = L > 0
-    lo_x = np.where(np.isfinite(lo_x), lo_x, 0.0)
-    hi_x = np.where(np.isfinite(hi_x), hi_x, lo_x)
-    lo[:d] = np.where(periodic, 0.0, lo_x)
-    span = np.where(periodic, L, np.maximum(hi_x - lo[:d], 0.0))
-    s0 = np.full(d, float(radius))
-    while True:
-        s = s0 * (1.0 + 16 * np.finfo(float).eps * (span / s0 + 2))
-        nc = np.maximum(np.where(periodic, np.floor(L / s), np.floor(span / s) + 1), 1)
-        if np.prod(nc) <= max(_MAX_CELLS_PER_PARTICLE * n, 4096):
-            break
-        s0 = s0 * 2.0
-    ncell[:d] = nc.astype(np.int64)
-    side[:d] = np.where(periodic, L / nc, s)
+    lo[:d], side[:d], ncell[:d] = grid_for_bounds(
+        np.asarray(lo_x, dtype=float), np.asarray(hi_x, dtype=float), n, float(radius), L,
+        1, max_cells_per_particle=_MAX_CELLS_PER_PARTICLE)
     return lo, side, ncell
 
 
