@@ -297,16 +297,19 @@ def _make_sweep(spec: SweepSpec, BREAKS, FRCOEFS):
                         if THREE:
                             udotx += (ua2 - u[b, 2]) * d2
                         dr += density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
-                        if DELTA and not wall:
-                            if DGRAD:
-                                gx = density_diffusion_gradient(
-                                    ga0, ga1, ga2, rho_grad[b, 0], rho_grad[b, 1],
-                                    rho_grad[b, 2] if THREE else 0.0, d0, d1, d2, THREE)
-                            else:
-                                gx = delta_g[0] * d0 + delta_g[1] * d1
-                                if THREE:
-                                    gx += delta_g[2] * d2
+                        if DELTA and DGRAD and not wall:   # (⟨∇ρ⟩ has fluid rows only)
+                            gx = density_diffusion_gradient(
+                                ga0, ga1, ga2, rho_grad[b, 0], rho_grad[b, 1],
+                                rho_grad[b, 2] if THREE else 0.0, d0, d1, d2, THREE)
                             dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
+                        elif DELTA and not DGRAD:
+                            # evaluated for every b and dropped for a wall by a select:
+                            # loads under a branch would keep the loop from vectorising
+                            gx = delta_g[0] * d0 + delta_g[1] * d1
+                            if THREE:
+                                gx += delta_g[2] * d2
+                            e = density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
+                            dd += 0.0 if wall else e
                     if GRADC:
                         vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
                         gc0 += vf * d0

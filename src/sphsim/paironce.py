@@ -19,7 +19,9 @@ Two kernels do it: one over every row's one-sided entries (a ``prange`` over ran
 of about equal one-sided entries, :func:`sphsim.threads.equal_work_ranges`, each row's
 partial sums written to its own rows of the outputs), then one over the blocks (a
 ``prange`` over blocks) for the two-sided pairs, each row finished once its own entries
-are in (no later row of its block adds to it). No two threads write the same memory (no
+are in (no later row of its block adds to it). A row's two-sided loop adds to its own sums
+only and stages each pair's share for b in its block's scratch row; a second loop over the
+same entries adds the shares to the b rows (so that the first loop vectorises). No two threads write the same memory (no
 atomics), and each particle's sums are added in an order fixed by the list: its one-sided
 entries, then what the rows before it in its block gave it, in row order, then its own
 two-sided entries. So results are bit for bit the same on 1, 2 or N threads; they differ
@@ -63,7 +65,7 @@ from .pairs import (density_diffusion_gradient, density_diffusion_pair, density_
                     viscous_pair, wall_pair)
 from .threads import equal_work_ranges
 
-__all__ = ["BLOCK", "PairOnceList", "block_bounds", "pair_once_list", "pair_once_sweep",
+__all__ = ["BLOCK", "STAGED", "PairOnceList", "block_bounds", "pair_once_list", "pair_once_sweep",
            "compiled_pair_once"]
 
 # Rows a block, about, per dimension: a constant, so that the blocks (and the bits) do not
@@ -73,6 +75,9 @@ __all__ = ["BLOCK", "PairOnceList", "block_bounds", "pair_once_list", "pair_once
 # blocks of the cavity at nx = 100 (10^4 rows) and of a 3D box of 10^5 evenly enough
 # (see docs/performance.md).
 BLOCK = {2: 2048, 3: 8192}
+# the terms a two-sided pair stages for b (:func:`_make_two_sided`): density rate, δ-SPH,
+# G{1}, Morris force, force, stress sum, stress force
+STAGED = 7
 
 
 class PairOnceList(NamedTuple):
@@ -85,6 +90,7 @@ class PairOnceList(NamedTuple):
     split: np.ndarray      # (n_fluid,) int64
     indices: np.ndarray    # (entries,) int32
     tasks: np.ndarray      # (TASKS + 1,) int64: row ranges of about equal one-sided entries
+    longest: int = 0       # the most two-sided entries of a row (the scratch row's length)
 
 
 @njit(cache=True, parallel=True)
@@ -163,8 +169,9 @@ def pair_once_list(offsets: np.ndarray, indices: np.ndarray, n_fluid: int, block
     _fill_rows(offsets, indices, bounds, out_offsets, split, out)
     one = np.zeros(n_fluid + 1, dtype=np.int64)   # the one-sided entries, cumulated
     np.cumsum(split - out_offsets[:-1], out=one[1:])
+    longest = int((out_offsets[1:] - split).max()) if n_fluid else 0
     return PairOnceList(bounds=bounds, offsets=out_offsets, split=split, indices=out,
-                        tasks=equal_work_ranges(one, 0, n_fluid))
+                        tasks=equal_work_ranges(one, 0, n_fluid), longest=longest)
 
 
 # Two kernels a variant, each a closure of flags and the kernel table only (as the gather
@@ -218,16 +225,19 @@ def _make_one_sided(spec: SweepSpec, BREAKS, FRCOEFS):
                         if THREE:
                             udotx += (ua2 - u[b, 2]) * d2
                         dr += density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
-                        if DELTA and not wall:
-                            if DGRAD:
-                                gx = density_diffusion_gradient(
-                                    ga0, ga1, ga2, rho_grad[b, 0], rho_grad[b, 1],
-                                    rho_grad[b, 2] if THREE else 0.0, d0, d1, d2, THREE)
-                            else:
-                                gx = delta_g[0] * d0 + delta_g[1] * d1
-                                if THREE:
-                                    gx += delta_g[2] * d2
+                        if DELTA and DGRAD and not wall:   # (⟨∇ρ⟩ has fluid rows only)
+                            gx = density_diffusion_gradient(
+                                ga0, ga1, ga2, rho_grad[b, 0], rho_grad[b, 1],
+                                rho_grad[b, 2] if THREE else 0.0, d0, d1, d2, THREE)
                             dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
+                        elif DELTA and not DGRAD:
+                            # evaluated for every b and dropped for a wall by a select:
+                            # loads under a branch would keep the loop from vectorising
+                            gx = delta_g[0] * d0 + delta_g[1] * d1
+                            if THREE:
+                                gx += delta_g[2] * d2
+                            e = density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
+                            dd += 0.0 if wall else e
                     if GRADC:
                         vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
                         gc0 += vf * d0
@@ -320,11 +330,17 @@ def _make_two_sided(spec: SweepSpec, BREAKS, FRCOEFS):
     DGRAD = f["DGRAD"]
     DIM = spec.dim
 
-    # 28 arguments, flat arrays and scalars (as the one-sided kernel's, and the blocks)
+    # 29 arguments, flat arrays and scalars (as the one-sided kernel's, the blocks and the
+    # scratch). A pair's share for b is not added to b's rows in the neighbour loop: it is
+    # staged in the block's scratch row (sc[blk, term, j − split[a]], in L1) and added in a
+    # second loop over the row's two-sided entries, after it. The first loop then stores
+    # only to memory it alone writes, and vectorises (Numba marks the arrays of a prange
+    # body noalias); a store to b inside it keeps it scalar, at about twice the time an entry
+    # (docs/performance.md). Each b receives the same terms in the same order as before.
     @njit(cache=True, parallel=True, fastmath={"reassoc"})
     def two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, bounds,
                   offsets, split, indices, L, h, nu, visc_scale, k, delta_dc, delta_g,
-                  rho_grad, u_shift, acc, drho, grad_c, tm, dds):
+                  rho_grad, u_shift, acc, drho, grad_c, tm, dds, sc):
         hinv = 1.0 / h
         frnorm = hinv ** (DIM + 2)
         M0 = m[0] if UNIFORM else 0.0
@@ -345,7 +361,9 @@ def _make_two_sided(spec: SweepSpec, BREAKS, FRCOEFS):
                 sa1 = u_shift[a, 1] if STRESS else 0.0
                 sa2 = u_shift[a, 2] if STRESS and THREE else 0.0
                 ax0 = ax1 = ax2 = gc0 = gc1 = gc2 = t0 = t1 = t2 = dr = dd = 0.0
-                for j in range(split[a], offsets[a + 1]):
+                s0, s1 = split[a], offsets[a + 1]
+                for j in range(s0, s1):
+                    i = j - s0
                     b = indices[j]
                     d0 = _image(xa0 - x[b, 0], L0, P0)
                     d1 = _image(xa1 - x[b, 1], L1, P1)
@@ -362,7 +380,7 @@ def _make_two_sided(spec: SweepSpec, BREAKS, FRCOEFS):
                             udotx += (ua2 - u[b, 2]) * d2
                         c = density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
                         dr += c
-                        drho[b] += c if UNIFORM and KONE else density_pair(
+                        sc[blk, 0, i] = c if UNIFORM and KONE else density_pair(
                             m_a, 1.0 if KONE else rho_km1_a, udotx, fr)
                         if DELTA:
                             if DGRAD:
@@ -374,12 +392,11 @@ def _make_two_sided(spec: SweepSpec, BREAKS, FRCOEFS):
                                 if THREE:
                                     gx += delta_g[2] * d2
                             dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
-                            dds[b] += density_diffusion_pair(rho[b], rho_a, V_a, -gx, fr)
+                            sc[blk, 1, i] = density_diffusion_pair(rho[b], rho_a, V_a, -gx, fr)
                     if GRADC:
                         vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
                         gc0, gc1, gc2 = gc0 + vf * d0, gc1 + vf * d1, gc2 + vf * d2
-                        _add3(grad_c, b, -V_a * fr * d0, -V_a * fr * d1, -V_a * fr * d2,
-                              THREE)
+                        sc[blk, 2, i] = V_a * fr
                     if FORCE:
                         coef = pressure_pair(p_rho_k1_a, 1.0 if KONE else rho_km1_a,
                                              p_rho_k1[b], 1.0 if KONE else rho_km1[b], mu, fr)
@@ -390,27 +407,53 @@ def _make_two_sided(spec: SweepSpec, BREAKS, FRCOEFS):
                                 cm = visc_scale * viscous_morris_pair(nu, mu, rho_a, rho[b], fr)
                                 ca, cb = (cm, cm) if UNIFORM else (cm * m_b, cm * m_a)
                                 ax0, ax1, ax2 = ax0 + ca * w0, ax1 + ca * w1, ax2 + ca * w2
-                                _add3(acc, b, -cb * w0, -cb * w1, -cb * w2, THREE)
+                                sc[blk, 3, i] = cb
                             else:
                                 uvx = w0 * d0 + w1 * d1 + (w2 * d2 if THREE else 0.0)
                                 coef += visc_scale * viscous_pair(nu, mu, rho_a, rho[b], uvx,
                                                                   r2s, fr, DIM)
                         ca, cb = (coef, coef) if UNIFORM else (coef * m_b, coef * m_a)
                         ax0, ax1, ax2 = ax0 + ca * d0, ax1 + ca * d1, ax2 + ca * d2
-                        _add3(acc, b, -cb * d0, -cb * d1, -cb * d2, THREE)
+                        sc[blk, 4, i] = cb
                         if STRESS:
-                            mf, nf = m_b * fr, m_a * fr
+                            mf = m_b * fr
                             t0, t1, t2 = t0 + mf * d0, t1 + mf * d1, t2 + mf * d2
-                            _add3(tm, b, -nf * d0, -nf * d1, -nf * d2, THREE)
+                            sc[blk, 5, i] = m_a * fr
                             s_b = u_shift[b, 0] * d0 + u_shift[b, 1] * d1
                             s_a = sa0 * d0 + sa1 * d1
                             if THREE:
                                 s_b += u_shift[b, 2] * d2
                                 s_a += sa2 * d2
                             c_b = transport_stress_pair(m_b, inv_rho[b], s_b, fr)
-                            c_a = transport_stress_pair(m_a, inv_rho[a], -s_a, fr)
+                            sc[blk, 6, i] = transport_stress_pair(m_a, inv_rho[a], -s_a, fr)
                             ax0, ax1 = ax0 + c_b * u[b, 0], ax1 + c_b * u[b, 1]
                             ax2 += c_b * u[b, 2] if THREE else 0.0
+                for j in range(s0, s1):   # b's shares, as staged (x_ab recomputed)
+                    i = j - s0
+                    b = indices[j]
+                    if DRHO:
+                        drho[b] += sc[blk, 0, i]
+                        if DELTA:
+                            dds[b] += sc[blk, 1, i]
+                    if GRADC or FORCE:
+                        d0 = _image(xa0 - x[b, 0], L0, P0)
+                        d1 = _image(xa1 - x[b, 1], L1, P1)
+                        d2 = _image(xa2 - x[b, 2], L2, P2) if THREE else 0.0
+                    if GRADC:
+                        vf = sc[blk, 2, i]
+                        _add3(grad_c, b, -vf * d0, -vf * d1, -vf * d2, THREE)
+                    if FORCE:
+                        if VISC and MORRIS:
+                            cb = sc[blk, 3, i]
+                            w0, w1 = va0 - u_visc[b, 0], va1 - u_visc[b, 1]
+                            w2 = va2 - u_visc[b, 2] if THREE else 0.0
+                            _add3(acc, b, -cb * w0, -cb * w1, -cb * w2, THREE)
+                        cb = sc[blk, 4, i]
+                        _add3(acc, b, -cb * d0, -cb * d1, -cb * d2, THREE)
+                        if STRESS:
+                            nf = sc[blk, 5, i]
+                            _add3(tm, b, -nf * d0, -nf * d1, -nf * d2, THREE)
+                            c_a = sc[blk, 6, i]
                             _add3(acc, b, c_a * ua0, c_a * ua1, c_a * ua2, THREE)
                 # row a is complete (no later row adds to it): its sums, finished
                 if FORCE:
@@ -462,13 +505,15 @@ def pair_once_sweep(spec: SweepSpec, kernel, particles, pairs: PairOnceList, par
     # the stress sum T_a and the δ-SPH sum, apart until a's row is complete
     tm = np.empty((nf if spec.stress and spec.force else 0, spec.dim))
     dds = np.empty(nf if spec.delta and spec.drho else 0)
+    # each block's scratch row, one line a staged term (sc[blk, term, i]; _make_two_sided)
+    sc = np.empty((pairs.bounds.shape[0] - 1, STAGED, pairs.longest))
     one_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, nf, pairs.tasks,
               pairs.offsets, pairs.split, pairs.indices, p.L, p.h, p.nu, p.visc_scale, p.D,
               p.r0, mirror.normal, mirror.depth, mirror.d_min, p.delta_g, rho_grad, u_shift,
               acc, drho, grad_c, tm, dds)
     two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, nf, pairs.bounds,
               pairs.offsets, pairs.split, pairs.indices, p.L, p.h, p.nu, p.visc_scale, p.k,
-              p.delta_dc, p.delta_g, rho_grad, u_shift, acc, drho, grad_c, tm, dds)
+              p.delta_dc, p.delta_g, rho_grad, u_shift, acc, drho, grad_c, tm, dds, sc)
 
 
 def _flags(spec: SweepSpec):
