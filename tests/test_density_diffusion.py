@@ -128,6 +128,38 @@ def test_diffusion_tends_to_delta_h_c0_laplacian():
     assert np.abs(d - ratio * expect).max() < 1e-3 * np.abs(expect).max() + 1e-12
 
 
+@pytest.mark.parametrize("form", ["molteni", "fourtakas"])
+@pytest.mark.parametrize("traversal", ["gather", "pair_once"])
+def test_wall_neighbours_take_no_part(form, traversal):
+    """δ-SPH diffuses over fluid neighbours only: with everything at rest (so the continuity
+    part is zero), three rows of wall particles under an open fluid block, at a density far
+    from the fluid's, leave the fluid's rate as it is without them (to the round-off of the
+    reordered sums), in either traversal."""
+    x, dx = _block(16, 0.2, seed=4, periodic=False)
+    rng = np.random.default_rng(5)
+    rho = 1.0 + 0.05 * rng.standard_normal(len(x))
+    g = (0.0, -9.81)
+
+    def rate(with_walls):
+        parts = [ParticleState.block(x, m=dx * dx, rho=rho)]
+        if with_walls:
+            gx = (np.arange(16) + 0.5) * dx
+            wx = np.stack(np.meshgrid(gx, -(np.arange(3) + 0.5) * dx, indexing="ij"),
+                          -1).reshape(-1, 2)
+            parts.append(ParticleState.block(wx, m=dx * dx, rho=3.0, kind=Kind.WALL))
+        st = ParticleState.concat(*parts)
+        model = WCSPH(dim=2, h=1.5 * dx, dx=dx, eos=Tait(rho0=1.0, c0=10.0, xi=7.0, C=-1.0),
+                      wall="lj", density_diffusion=form, delta=0.1, body_acceleration=g,
+                      sweep=traversal)
+        model.update_neighbors(st)
+        model.update_pressure(st)
+        return model.density_rate(st)
+
+    alone, walled = rate(False), rate(True)
+    assert np.abs(alone).max() > 1.0   # the term is on
+    assert np.abs(walled - alone).max() <= 1e-12 * np.abs(alone).max()
+
+
 def test_unknown_form_is_refused():
     with pytest.raises(ValueError, match="density_diffusion"):
         WCSPH(dim=2, h=0.1, dx=0.1, eos=Tait(rho0=1, c0=1, xi=1, C=0), density_diffusion="x")
