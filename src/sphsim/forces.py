@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit, prange
 
 from .kernels import eval_fr_select
-from .pairs import (density_diffusion_gradient, density_diffusion_pair, density_pair,
+from .pairs import (density_diffusion_pair, density_diffusion_term, density_pair,
                     mirror_factor, pressure_pair, transport_stress_pair,
                     viscous_lattice_factor, viscous_morris_pair, viscous_pair, wall_pair)
 from .threads import equal_work_ranges, streaming_parallel
@@ -265,6 +265,7 @@ def _make_sweep(spec: SweepSpec, BREAKS, FRCOEFS):
                     sa0 = u_shift[a, 0]
                     sa1 = u_shift[a, 1]
                     sa2 = u_shift[a, 2] if THREE else 0.0
+                ga0 = ga1 = ga2 = 0.0
                 if DGRAD:
                     ga0 = rho_grad[a, 0]
                     ga1 = rho_grad[a, 1]
@@ -297,19 +298,10 @@ def _make_sweep(spec: SweepSpec, BREAKS, FRCOEFS):
                         if THREE:
                             udotx += (ua2 - u[b, 2]) * d2
                         dr += density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
-                        if DELTA and DGRAD and not wall:   # (⟨∇ρ⟩ has fluid rows only)
-                            gx = density_diffusion_gradient(
-                                ga0, ga1, ga2, rho_grad[b, 0], rho_grad[b, 1],
-                                rho_grad[b, 2] if THREE else 0.0, d0, d1, d2, THREE)
-                            dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
-                        elif DELTA and not DGRAD:
-                            # evaluated for every b and dropped for a wall by a select:
-                            # loads under a branch would keep the loop from vectorising
-                            gx = delta_g[0] * d0 + delta_g[1] * d1
-                            if THREE:
-                                gx += delta_g[2] * d2
-                            e = density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
-                            dd += 0.0 if wall else e
+                        if DELTA:
+                            dd += density_diffusion_term(
+                                wall, rho_a, rho[b], V[b], fr, d0, d1, d2, delta_g, DGRAD,
+                                ga0, ga1, ga2, rho_grad, b, THREE)
                     if GRADC:
                         vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
                         gc0 += vf * d0
@@ -403,8 +395,8 @@ def sweep(particles: SweepParticles, pairs, params: PairParams, *, kernel,
     over ranges of fluid rows of about equal work (``pairs``, from :func:`gather_pairs`), no
     atomics, each row written once. What is given selects a compiled variant
     (:class:`SweepSpec`) in which absent terms cost nothing. ``pairs`` a
-    :class:`~sphsim.paironce.PairOnceList` instead of :class:`Pairs`: the same sums with each
-    fluid–fluid pair evaluated once (:mod:`sphsim.paironce`), equal at round-off.
+    :class:`~sphsim.paironce_list.PairOnceList` instead of :class:`Pairs`: the same sums
+    with each fluid–fluid pair evaluated once (:mod:`sphsim.paironce`), equal at round-off.
 
     Outputs, each computed only if given:
 

@@ -28,7 +28,7 @@ from .eos import Tait, tait_pressure
 from .forces import (MirrorGeometry, PairParams, SweepParticles, gather_pairs, particle_factors,
                      sweep, viscous_lattice_factor)
 from .neighbors import NeighborList, find_neighbors, min_image, periodic_lengths
-from .paironce import BLOCK, PairOnceList, pair_once_list
+from .paironce_list import BLOCK, PairOnceList, pair_once_list
 from .renormalised import fluid_gradient, renormalised_density_rate
 from .state import ParticleState
 from .threads import equal_work_ranges, streaming_parallel
@@ -340,7 +340,7 @@ class WCSPH:
 
     def _pairs(self, state):
         """The current neighbour list in the form :attr:`sweep` traverses: the CSR list, or
-        its :class:`~sphsim.paironce.PairOnceList`, made once per list build."""
+        its :class:`~sphsim.paironce_list.PairOnceList`, made once per list build."""
         nl = self.neighbors
         key = (id(nl), self.n_builds, state.n_fluid, self.traversal)
         if self._pairs_of != key:

@@ -20,15 +20,17 @@ of about equal one-sided entries, :func:`sphsim.threads.equal_work_ranges`, each
 partial sums written to its own rows of the outputs), then one over the blocks (a
 ``prange`` over blocks) for the two-sided pairs, each row finished once its own entries
 are in (no later row of its block adds to it). A row's two-sided loop adds to its own sums
-only and stages each pair's share for b in its block's scratch row; a second loop over the
-same entries adds the shares to the b rows (so that the first loop vectorises). No two threads write the same memory (no
+only and stages each pair's share for b in its block's scratch row; a second loop over
+the same entries adds the shares to the b rows (so that the first loop vectorises).
+No two threads write the same memory (no
 atomics), and each particle's sums are added in an order fixed by the list: its one-sided
 entries, then what the rows before it in its block gave it, in row order, then its own
 two-sided entries. So results are bit for bit the same on 1, 2 or N threads; they differ
 from the gather sweep's at round-off only (the same terms, summed in another order).
 
-:class:`PairOnceList` is the neighbour list in that form, made from the CSR list of
-:mod:`sphsim.neighbors` by :func:`pair_once_list` each time it is rebuilt: row a lists first
+:class:`~sphsim.paironce_list.PairOnceList` is the neighbour list in that form, made from
+the CSR list of :mod:`sphsim.neighbors` by :func:`~sphsim.paironce_list.pair_once_list` each
+time it is rebuilt (:mod:`sphsim.paironce_list`): row a lists first
 its one-sided neighbours (outside its block), then its two-sided ones (in its block, b > a),
 each in the CSR list's order; b ≤ a inside the block (the self pair, and the pairs a row
 before has evaluated) is dropped.
@@ -52,126 +54,22 @@ defines them):
 """
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 from numba import njit, prange
 
 from .forces import SweepSpec, _image
 from .kernels import eval_fr_select
-from .neighbors import reuse_indices
-from .pairs import (density_diffusion_gradient, density_diffusion_pair, density_pair,
-                    mirror_factor, pressure_pair, transport_stress_pair, viscous_morris_pair,
-                    viscous_pair, wall_pair)
-from .threads import equal_work_ranges
+from .pairs import (density_diffusion_gradient, density_diffusion_pair, density_diffusion_term,
+                    density_pair, mirror_factor, pressure_pair, transport_stress_pair,
+                    viscous_morris_pair, viscous_pair, wall_pair)
+from .paironce_list import BLOCK, PairOnceList, block_bounds, pair_once_list
 
 __all__ = ["BLOCK", "STAGED", "PairOnceList", "block_bounds", "pair_once_list", "pair_once_sweep",
            "compiled_pair_once"]
 
-# Rows a block, about, per dimension: a constant, so that the blocks (and the bits) do not
-# depend on the thread count. Large enough that most of a particle's neighbours share its block
-# (a cell-ordered block of B rows is a slab of cells; the pairs that leave it are about
-# 0.4 × search radius / slab thickness of them), small enough that two threads share the
-# blocks of the cavity at nx = 100 (10^4 rows) and of a 3D box of 10^5 evenly enough
-# (see docs/performance.md).
-BLOCK = {2: 2048, 3: 8192}
 # the terms a two-sided pair stages for b (:func:`_make_two_sided`): density rate, δ-SPH,
 # G{1}, Morris force, force, stress sum, stress force
 STAGED = 7
-
-
-class PairOnceList(NamedTuple):
-    """The neighbour list of the pair-once sweep (see the module docstring): row a is
-    indices[offsets[a]:offsets[a + 1]], its one-sided neighbours before ``split[a]``, its
-    two-sided ones from there; fluid rows only."""
-
-    bounds: np.ndarray     # (blocks + 1,) int64: block k is rows bounds[k] … bounds[k+1] − 1
-    offsets: np.ndarray    # (n_fluid + 1,) int64
-    split: np.ndarray      # (n_fluid,) int64
-    indices: np.ndarray    # (entries,) int32
-    tasks: np.ndarray      # (TASKS + 1,) int64: row ranges of about equal one-sided entries
-    longest: int = 0       # the most two-sided entries of a row (the scratch row's length)
-
-
-@njit(cache=True, parallel=True)
-def _count_fluid_entries(offsets, indices, n_fluid, counts):
-    """counts[a + 1]: the fluid neighbours (b < n_fluid) in row a, for a < n_fluid."""
-    for a in prange(n_fluid):
-        c = 0
-        for j in range(offsets[a], offsets[a + 1]):
-            c += indices[j] < n_fluid
-        counts[a + 1] = c
-
-
-def block_bounds(offsets: np.ndarray, indices: np.ndarray, n_fluid: int,
-                 block: int) -> np.ndarray:
-    """Bounds (blocks + 1,) of the blocks of the fluid rows: 2 ⌈n_fluid / (2 block)⌉ blocks
-    of consecutive rows (an even number, at least two: two threads share them evenly),
-    each with about equal fluid entries in the CSR list (``offsets``, ``indices``; a row
-    counted as one entry more)."""
-    if block < 1:
-        raise ValueError(f"block must be ≥ 1, got {block}")
-    n_blocks = 2 * max(1, -(-n_fluid // (2 * block)))
-    cum = np.zeros(n_fluid + 1, dtype=np.int64)
-    _count_fluid_entries(offsets, indices, n_fluid, cum)
-    np.cumsum(cum, out=cum)
-    return equal_work_ranges(cum, 0, n_fluid, n_blocks)
-
-
-@njit(cache=True, parallel=True)
-def _count_rows(offsets, indices, bounds, counts):
-    """counts[a]: the entries row a keeps (all but lo ≤ b ≤ a, lo its block's first row)."""
-    for k in prange(bounds.shape[0] - 1):
-        lo = bounds[k]
-        for a in range(lo, bounds[k + 1]):
-            c = 0
-            for j in range(offsets[a], offsets[a + 1]):
-                b = indices[j]
-                c += (b < lo) | (b > a)
-            counts[a] = c
-
-
-@njit(cache=True, parallel=True)
-def _fill_rows(offsets, indices, bounds, out_offsets, split, out):
-    """Row a of the pair-once list: one-sided entries, then two-sided ones, in list order."""
-    for k in prange(bounds.shape[0] - 1):
-        lo, hi = bounds[k], bounds[k + 1]
-        for a in range(lo, hi):
-            o = out_offsets[a]
-            for j in range(offsets[a], offsets[a + 1]):
-                b = indices[j]
-                if b < lo or b >= hi:
-                    out[o] = b
-                    o += 1
-            split[a] = o
-            for j in range(offsets[a], offsets[a + 1]):
-                b = indices[j]
-                if a < b < hi:
-                    out[o] = b
-                    o += 1
-
-
-def pair_once_list(offsets: np.ndarray, indices: np.ndarray, n_fluid: int, block: int,
-                   reuse: PairOnceList | None = None) -> PairOnceList:
-    """The :class:`PairOnceList` of the CSR list (``offsets``, ``indices``) for blocks of
-    about ``block`` rows (:func:`block_bounds`). ``reuse``: a list no longer needed, whose
-    arrays are overwritten where they are large enough (as
-    :func:`sphsim.neighbors.find_neighbors` does)."""
-    bounds = block_bounds(offsets, indices, n_fluid, block)
-    ok = reuse is not None and reuse.offsets.shape == (n_fluid + 1,)
-    out_offsets = reuse.offsets if ok else np.empty(n_fluid + 1, dtype=np.int64)
-    split = reuse.split if ok else np.empty(n_fluid, dtype=np.int64)
-    out_offsets[0] = 0
-    _count_rows(offsets, indices, bounds, out_offsets[1:])
-    np.cumsum(out_offsets[1:], out=out_offsets[1:])
-    n = int(out_offsets[-1])
-    out = reuse_indices(None if reuse is None else reuse.indices, n, indices.dtype)
-    _fill_rows(offsets, indices, bounds, out_offsets, split, out)
-    one = np.zeros(n_fluid + 1, dtype=np.int64)   # the one-sided entries, cumulated
-    np.cumsum(split - out_offsets[:-1], out=one[1:])
-    longest = int((out_offsets[1:] - split).max()) if n_fluid else 0
-    return PairOnceList(bounds=bounds, offsets=out_offsets, split=split, indices=out,
-                        tasks=equal_work_ranges(one, 0, n_fluid), longest=longest)
 
 
 # Two kernels a variant, each a closure of flags and the kernel table only (as the gather
@@ -204,6 +102,7 @@ def _make_one_sided(spec: SweepSpec, BREAKS, FRCOEFS):
                 ua0, ua1, ua2 = u[a, 0], u[a, 1], u[a, 2] if THREE else 0.0
                 va0, va1, va2 = u_visc[a, 0], u_visc[a, 1], u_visc[a, 2] if THREE else 0.0
                 p_rho_k1_a, rho_km1_a, rho_a = p_rho_k1[a], rho_km1[a], rho[a]
+                ga0 = ga1 = ga2 = 0.0
                 if DGRAD:
                     ga0, ga1 = rho_grad[a, 0], rho_grad[a, 1]
                     ga2 = rho_grad[a, 2] if THREE else 0.0
@@ -225,19 +124,10 @@ def _make_one_sided(spec: SweepSpec, BREAKS, FRCOEFS):
                         if THREE:
                             udotx += (ua2 - u[b, 2]) * d2
                         dr += density_pair(m_b, 1.0 if KONE else rho_km1[b], udotx, fr)
-                        if DELTA and DGRAD and not wall:   # (⟨∇ρ⟩ has fluid rows only)
-                            gx = density_diffusion_gradient(
-                                ga0, ga1, ga2, rho_grad[b, 0], rho_grad[b, 1],
-                                rho_grad[b, 2] if THREE else 0.0, d0, d1, d2, THREE)
-                            dd += density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
-                        elif DELTA and not DGRAD:
-                            # evaluated for every b and dropped for a wall by a select:
-                            # loads under a branch would keep the loop from vectorising
-                            gx = delta_g[0] * d0 + delta_g[1] * d1
-                            if THREE:
-                                gx += delta_g[2] * d2
-                            e = density_diffusion_pair(rho_a, rho[b], V[b], gx, fr)
-                            dd += 0.0 if wall else e
+                        if DELTA:
+                            dd += density_diffusion_term(
+                                wall, rho_a, rho[b], V[b], fr, d0, d1, d2, delta_g, DGRAD,
+                                ga0, ga1, ga2, rho_grad, b, THREE)
                     if GRADC:
                         vf = (M0 * inv_rho[b] if UNIFORM and STRESS else V[b]) * fr
                         gc0 += vf * d0

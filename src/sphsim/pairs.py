@@ -40,7 +40,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["pressure_pair", "viscous_pair", "viscous_morris_pair", "mirror_factor",
+__all__ = ["density_diffusion_term", "pressure_pair", "viscous_pair", "viscous_morris_pair", "mirror_factor",
            "wall_pair", "density_pair", "density_diffusion_pair",
            "density_diffusion_gradient", "transport_stress_pair", "viscous_lattice_factor"]
 
@@ -144,6 +144,29 @@ def density_diffusion_gradient(ga0, ga1, ga2, gb0, gb1, gb2, d0, d1, d2, three):
     if three:
         gx += (ga2 + gb2) * d2
     return 0.5 * gx
+
+
+@njit(cache=True, inline="always")
+def density_diffusion_term(wall, rho_a, rho_b, V_b, fr, d0, d1, d2, delta_g, grad, ga0, ga1,
+                           ga2, rho_grad, b, three):
+    """a's δ-SPH term from neighbour b as the fluid sweeps add it: 0 for a wall b (the
+    diffusion runs over fluid neighbours), else :func:`density_diffusion_pair` with gx from
+    Antuono's gradients (``grad``: a's (ga0, ga1, ga2) and ``rho_grad[b]``, which has fluid
+    rows only, so it is read for a fluid b alone) or Fourtakas' ``delta_g``·x_ab. In the
+    second form the term is evaluated for every b and dropped for a wall by a select: the
+    caller's loads of ρ_b and V_b are then not under a branch, which would keep its
+    neighbour loop from vectorising."""
+    if grad:
+        if wall:
+            return 0.0
+        gx = density_diffusion_gradient(ga0, ga1, ga2, rho_grad[b, 0], rho_grad[b, 1],
+                                        rho_grad[b, 2] if three else 0.0, d0, d1, d2, three)
+        return density_diffusion_pair(rho_a, rho_b, V_b, gx, fr)
+    gx = delta_g[0] * d0 + delta_g[1] * d1
+    if three:
+        gx += delta_g[2] * d2
+    e = density_diffusion_pair(rho_a, rho_b, V_b, gx, fr)
+    return 0.0 if wall else e
 
 
 @njit(cache=True, inline="always")
