@@ -21,11 +21,10 @@ partial sums written to its own rows of the outputs), then one over the blocks (
 ``prange`` over blocks) for the two-sided pairs, each row finished once its own entries
 are in (no later row of its block adds to it). A row's two-sided loop adds to its own sums
 only and stages each pair's share for b in its block's scratch row; a second loop over
-the same entries adds the shares to the b rows (so that the first loop vectorises).
-No two threads write the same memory (no
-atomics), and each particle's sums are added in an order fixed by the list: its one-sided
-entries, then what the rows before it in its block gave it, in row order, then its own
-two-sided entries. So results are bit for bit the same on 1, 2 or N threads; they differ
+the same entries adds the shares to the b rows (so that the first loop vectorises). No
+two threads write the same memory (no atomics), and each particle's sums are added in an
+order fixed by the list: its one-sided entries, then what the rows before it in its block
+gave it, in row order, then its own two-sided entries. So results are bit for bit the same on 1, 2 or N threads; they differ
 from the gather sweep's at round-off only (the same terms, summed in another order).
 
 :class:`~sphsim.paironce_list.PairOnceList` is the neighbour list in that form, made from
@@ -226,7 +225,7 @@ def _make_two_sided(spec: SweepSpec, BREAKS, FRCOEFS):
     # second loop over the row's two-sided entries, after it. The first loop then stores
     # only to memory it alone writes, and vectorises (Numba marks the arrays of a prange
     # body noalias); a store to b inside it keeps it scalar, at about twice the time an entry
-    # (docs/performance.md). Each b receives the same terms in the same order as before.
+    # (docs/performance.md). Each b receives its terms in the order the pairs are listed.
     @njit(cache=True, parallel=True, fastmath={"reassoc"})
     def two_sided(x, u, u_visc, m, rho, p_rho_k1, rho_km1, V, inv_rho, n_fluid, bounds,
                   offsets, split, indices, L, h, nu, visc_scale, k, delta_dc, delta_g,
