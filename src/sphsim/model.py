@@ -105,10 +105,9 @@ class WCSPH:
         r0 = wall spacing and D = ½ (c0 r0 / h)², the stiffest wall whose small oscillations
         (ω² = 8 D / r0²) are resolved by the acoustic step 0.25 h/c0 with ω δt ≤ ½; D = 0
         switches it off. Only used if the wall model uses LJ (or lj_D is given).
-    backstop : how that repulsion acts: ``"pair"`` — along each fluid–wall pair, the seed's
-        §2; ``"normal"`` — along each wall particle's normal, a function of the distance to
-        the wall surface (:mod:`sphsim.backstop`): the same anywhere along a flat wall,
-        where the pair form drags on a particle that slides over the wall lattice. Needs
+    backstop : how that repulsion acts: ``"pair"`` — along each fluid–wall pair (§2);
+        ``"normal"`` — along each wall particle's normal, a function of the distance to the
+        wall surface (:mod:`sphsim.backstop`), the same anywhere along a flat wall. Needs
         ``state.extra['wall_normal']`` and ``['wall_depth']``; CPU, one process.
     viscosity_correction : None, or an arrangement of
         :func:`~sphsim.forces.viscous_lattice_factor` ("lattice", "rows", "isotropic"): the
@@ -191,22 +190,16 @@ class WCSPH:
         if self.lj_D is None:
             self.lj_D = (0.5 * (self.eos.c0 * self.lj_r0 / self.h) ** 2
                          if self.wall.uses_lj else 0.0)
-        if self.backstop not in BACKSTOPS:
-            raise ConfigError(f"unknown backstop {self.backstop!r}; known: "
-                              f"{', '.join(BACKSTOPS)}")
-        if self.viscous not in ("central", "morris"):
-            raise ValueError(f"unknown viscous form {self.viscous!r}; known: central, morris")
-        if self.density_diffusion not in DENSITY_DIFFUSION:
-            raise ValueError(f"unknown density_diffusion {self.density_diffusion!r}; known: "
-                             f"{', '.join(DENSITY_DIFFUSION)}")
-        if self.sweep != "auto" and self.sweep not in SWEEPS:
-            raise ValueError(f"unknown sweep {self.sweep!r}; known: auto, "
-                             f"{', '.join(SWEEPS)}")
+        for what, value, known in (
+                ("backstop", self.backstop, BACKSTOPS),
+                ("viscous form", self.viscous, ("central", "morris")),
+                ("density_diffusion", self.density_diffusion, DENSITY_DIFFUSION),
+                ("sweep", self.sweep, ("auto",) + SWEEPS),
+                ("continuity", self.continuity, CONTINUITY)):
+            if value not in known:
+                raise ConfigError(f"unknown {what} {value!r}; known: {', '.join(known)}")
         if not self.delta >= 0.0:
             raise ValueError(f"delta must be >= 0, got {self.delta}")
-        if self.continuity not in CONTINUITY:
-            raise ValueError(f"unknown continuity {self.continuity!r}; known: "
-                             f"{', '.join(CONTINUITY)}")
         if self.continuity == "renormalised" and (self.k != 1.0
                                                   or self.density_diffusion == "antuono"):
             raise ConfigError("continuity 'renormalised' is the k = 1 density rate, with "
@@ -215,8 +208,7 @@ class WCSPH:
         self._delta_dc = 2.0 * self.delta * self.h * self.eos.c0 if on else 0.0
         self._delta_g = (self.eos.rho0 / self.eos.c0 ** 2 * self.body_acceleration
                          if self.density_diffusion == "fourtakas" else np.zeros(self.dim))
-        self._rho_grad = self._rho_grad_tasks = self._rho_grad_of = None
-        self._backstop_tasks = self._backstop_of = None   # the normal backstop's row ranges
+        self._rho_grad = self._row_tasks = self._row_tasks_of = None
         self.visc_scale = (1.0 / viscous_lattice_factor(self.kernel, self.h, self.dx,
                                                         self.viscosity_correction,
                                                         form=self.viscous)
@@ -321,15 +313,30 @@ class WCSPH:
         (:func:`sphsim.renormalised.fluid_gradient`), for ``antuono`` δ-SPH; the volumes
         m/ρ of the current :func:`particle_factors`."""
         nl, nf = self.neighbors, state.n_fluid
-        key = (id(nl), self.n_builds, nf)
-        if self._rho_grad_of != key:
-            self._rho_grad_tasks = equal_work_ranges(nl.offsets, 0, nf)
-            self._rho_grad_of = key
         if self._rho_grad is None or self._rho_grad.shape != (nf, self.dim):
             self._rho_grad = np.empty((nf, self.dim))
         return fluid_gradient(state.x, state.rho, self._V, nf, nl.offsets, nl.indices,
-                              self._rho_grad_tasks, self.box, self.kernel, self.h,
-                              out=self._rho_grad)
+                              self._fluid_row_tasks(state), self.box, self.kernel,
+                              self.h, out=self._rho_grad)
+
+    def _fluid_row_tasks(self, state) -> np.ndarray:
+        """The fluid rows in ranges of equal work, once per list build: for the gathers
+        outside the sweep (⟨∇ρ⟩, the renormalised rate, the normal backstop)."""
+        key = (id(self.neighbors), self.n_builds, state.n_fluid)
+        if self._row_tasks_of != key:
+            self._row_tasks = equal_work_ranges(self.neighbors.offsets, 0, state.n_fluid)
+            self._row_tasks_of = key
+        return self._row_tasks
+
+    @property
+    def normal_backstop_on(self) -> bool:
+        """The wall repulsion is on (D > 0) and acts along the wall's normal."""
+        return self.backstop == "normal" and self.lj_D > 0.0
+
+    @property
+    def repulsion_range(self) -> float:
+        """r0 along each pair; s0 = dx/2 (the first fluid row) from the wall, normal form."""
+        return 0.5 * self.dx if self.backstop == "normal" else float(self.lj_r0)
 
     @property
     def traversal(self) -> str:
@@ -378,12 +385,17 @@ class WCSPH:
         d_min = dx/2, the initial distance of the first fluid row from a wall."""
         if not self.wall.mirror:
             return None
+        normal, depth = self._wall_geometry(state, f"wall model {self.wall.name!r}")
+        return MirrorGeometry(normal=normal, depth=depth, d_min=0.5 * self.dx)
+
+    @staticmethod
+    def _wall_geometry(state, who: str):
+        """The wall particles' (normal, depth) of ``state.extra``; ``who`` needs them."""
         try:
-            return MirrorGeometry(normal=state.extra["wall_normal"],
-                                  depth=state.extra["wall_depth"], d_min=0.5 * self.dx)
+            return state.extra["wall_normal"], state.extra["wall_depth"]
         except KeyError:
-            raise ValueError(f"wall model {self.wall.name!r} needs state.extra['wall_normal'] "
-                             "and ['wall_depth'] (sphsim.walls.box_wall_geometry)") from None
+            raise ValueError(f"{who} needs state.extra['wall_normal'] and ['wall_depth'] "
+                             "(sphsim.walls.box_wall_geometry)") from None
 
     def _with_walls(self, state, fluid_rows, wall_rows):
         """An (N, d) array: ``fluid_rows`` for the fluid, ``wall_rows`` (N, d) for walls."""
@@ -412,27 +424,20 @@ class WCSPH:
         self.update_pressure(state, u_visc)
         u_shift_all = None if u_shift is None else self._with_walls(state, u_shift, None)
         self._sweep(state, acc=out, grad_c=grad_c, u_shift=u_shift_all)
-        if self.backstop == "normal" and self.lj_D > 0.0 and state.n > nf:
+        if self.normal_backstop_on and state.n > nf:
             self._normal_backstop(state, out)
         if self.body_acceleration.any():  # (a zero vector would be a pass for nothing)
             out += self.body_acceleration
         return out
 
     def _normal_backstop(self, state, out) -> None:
-        """Add the wall-normal repulsion (:mod:`sphsim.backstop`); s0 = dx/2, the first row."""
+        """Add the wall-normal repulsion (:mod:`sphsim.backstop`), s0 = repulsion_range."""
         nl, nf = self.neighbors, state.n_fluid
-        key = (id(nl), self.n_builds, nf)
-        if self._backstop_of != key:
-            self._backstop_tasks = equal_work_ranges(nl.offsets, 0, nf)
-            self._backstop_of = key
-        normal, depth = state.extra.get("wall_normal"), state.extra.get("wall_depth")
-        if normal is None or depth is None:
-            raise ValueError("backstop 'normal' needs state.extra['wall_normal'] and "
-                             "['wall_depth'] (sphsim.walls.box_wall_geometry)")
+        normal, depth = self._wall_geometry(state, "backstop 'normal'")
         k = self.kernel
-        normal_backstop(state.x, nl.offsets, nl.indices, self._backstop_tasks, nf, normal,
-                        depth, self.box, k.breaks, k.coefs, float(self.h), 0.5 * self.dx,
-                        float(self.lj_D), out)
+        normal_backstop(state.x, nl.offsets, nl.indices, self._fluid_row_tasks(state), nf,
+                        normal, depth, self.box, k.breaks, k.coefs, float(self.h),
+                        self.repulsion_range, float(self.lj_D), out)
 
     def density_rate(self, state: ParticleState, out: np.ndarray | None = None,
                      grad_c: np.ndarray | None = None,
@@ -460,15 +465,11 @@ class WCSPH:
 
     def _renormalised_rate(self, state, out, u) -> None:
         nl, nf = self.neighbors, state.n_fluid
-        key = (id(nl), self.n_builds, nf)
-        if self._rho_grad_of != key:   # (the row ranges the gradient pass uses too)
-            self._rho_grad_tasks = equal_work_ranges(nl.offsets, 0, nf)
-            self._rho_grad_of = key
         self._buffers(state)
         np.divide(state.m, state.rho, out=self._V)
         renormalised_density_rate(state.x, u, state.rho, self._V, nf, nl.offsets, nl.indices,
-                                  self._rho_grad_tasks, self.box, self.kernel, self.h,
-                                  self._delta_dc, self._delta_g, out)
+                                  self._fluid_row_tasks(state), self.box, self.kernel,
+                                  self.h, self._delta_dc, self._delta_g, out)
 
     def shepard_filter_density(self, state: ParticleState) -> None:
         """Re-initialise fluid densities by the Shepard filter ρ_a = J^γ{ρ}_a =

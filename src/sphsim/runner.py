@@ -198,7 +198,7 @@ def _cpu_only(setup) -> str | None:
     m = setup.model
     if getattr(m, "continuity", "k_family") == "renormalised":
         return "continuity 'renormalised'"
-    if getattr(m, "backstop", "pair") == "normal" and getattr(m, "lj_D", 0.0) > 0.0:
+    if getattr(m, "normal_backstop_on", False):
         return "the normal backstop (backstop 'normal')"
     return None
 

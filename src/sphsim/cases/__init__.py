@@ -116,9 +116,8 @@ def choose_time_step(cfg: dict, *, h: float, c0: float, u_max: float, nu: float,
     (a WCSPH): adds the Lennard-Jones wall limit of its wall repulsion, if it has one.
     ``accept_unstable_dt`` in ``cfg`` runs a fixed δt above the limit."""
     kw = dict(h=h, c0=c0, u_max=u_max, nu=nu, a_max=a_max, visc_scale=visc_scale)
-    if model is not None:   # (the normal backstop's range is s0 = dx/2: sphsim.backstop)
-        r0 = 0.5 * model.dx if getattr(model, "backstop", "pair") == "normal" else model.lj_r0
-        kw.update(lj_D=float(model.lj_D), lj_r0=float(r0))
+    if model is not None:
+        kw.update(lj_D=float(model.lj_D), lj_r0=float(model.repulsion_range))
     lim = time_step_limits(**kw)
     dt, name = stable_time_step(**kw)
     if cfg.get("dt") is not None:

@@ -47,7 +47,7 @@ def check_supported(model, shifting, density_filter_every) -> None:
                           "only; use --device cpu or density_filter=0")
     if shifting is not None and type(shifting) is not Shifting:
         raise ConfigError(f"shifting law {type(shifting).__name__} has no device kernel")
-    if getattr(model, "backstop", "pair") == "normal" and model.lj_D > 0.0:
+    if getattr(model, "normal_backstop_on", False):
         raise ConfigError("the normal backstop (backstop 'normal') runs on the CPU only; use "
                           "--device cpu or backstop = pair")
     if model.density_diffusion == "antuono":
